@@ -6,6 +6,42 @@
 //! Exit codes: 0 success, 2 bad input (usage, scene or data errors; nothing written),
 //! 1 a run that failed after it started (what was computed is kept and marked incomplete).
 
+mod commands;
+mod error;
+
+use clap::{Parser, Subcommand};
+
+/// Movable cellular automaton simulations of porous brittle ceramics.
+#[derive(Parser)]
+#[command(name = "mca", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Percolation analysis: site-percolation thresholds of built-in lattices.
+    #[command(subcommand)]
+    Percolation(commands::percolation::PercolationCommand),
+    /// Fit a porosity law or a user formula to tabulated data (Levenberg–Marquardt).
+    Fit(commands::fit::FitArgs),
+}
+
 fn main() {
-    std::process::exit(0);
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap prints help/version with exit 0 and usage errors with exit 2
+            e.exit();
+        }
+    };
+    let result = match cli.command {
+        Command::Percolation(cmd) => commands::percolation::execute(cmd),
+        Command::Fit(args) => commands::fit::execute(args),
+    };
+    if let Err(err) = result {
+        eprintln!("error: {err:#}");
+        std::process::exit(error::exit_code(&err));
+    }
 }
