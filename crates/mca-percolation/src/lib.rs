@@ -8,3 +8,22 @@
 //!
 //! Must not know about: automata, forces, samples, files or the command line. It depends
 //! on no other mca crate and is usable on its own.
+//!
+//! ```
+//! use mca_percolation::{Clusters, classify};
+//!
+//! // a 4-site ring 0-1-2-3-0 with site 2 empty: one cluster {3, 0, 1}
+//! let occupied = [true, true, false, true];
+//! let ring = [(0, 1), (1, 2), (2, 3), (3, 0)];
+//! let c = Clusters::from_edges(&occupied, ring);
+//! assert_eq!(c.len(), 1);
+//! assert_eq!(c.largest(), Some((0, 3)));
+//! let k = classify(&c, &[(&[0], &[3])]);
+//! assert_eq!(k.spanning_fraction, 1.0);
+//! ```
+
+mod classify;
+mod clusters;
+
+pub use classify::{Classification, classify};
+pub use clusters::{ClusterError, Clusters, NO_CLUSTER};
