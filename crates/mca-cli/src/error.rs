@@ -25,5 +25,9 @@ pub fn input_error(message: impl Into<String>) -> anyhow::Error {
 
 /// 2 when any error in the chain is an [`InputError`], else 1.
 pub fn exit_code(err: &anyhow::Error) -> i32 {
-    if err.chain().any(|e| e.is::<InputError>()) { 2 } else { 1 }
+    if err.chain().any(|e| e.is::<InputError>()) {
+        2
+    } else {
+        1
+    }
 }

@@ -8,6 +8,7 @@
 
 mod commands;
 mod error;
+mod scene;
 
 use clap::{Parser, Subcommand};
 
@@ -24,6 +25,8 @@ enum Command {
     /// Percolation analysis: site-percolation thresholds of built-in lattices.
     #[command(subcommand)]
     Percolation(commands::percolation::PercolationCommand),
+    /// Build the sample of a scene and report porosity, counts and pore clusters.
+    Sample(commands::sample::SampleArgs),
     /// Fit a porosity law or a user formula to tabulated data (Levenberg–Marquardt).
     Fit(commands::fit::FitArgs),
 }
@@ -38,6 +41,7 @@ fn main() {
     };
     let result = match cli.command {
         Command::Percolation(cmd) => commands::percolation::execute(cmd),
+        Command::Sample(args) => commands::sample::execute(args),
         Command::Fit(args) => commands::fit::execute(args),
     };
     if let Err(err) = result {

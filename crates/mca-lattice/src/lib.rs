@@ -8,3 +8,21 @@
 //! sample's pore-cluster report (computed with `mca-percolation`).
 //!
 //! Must not know about: forces, stresses, time stepping, files or the command line.
+//!
+//! ```
+//! use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
+//! let brick = BrickSpec { packing: Packing::Fcc, diameter_m: 1e-6, base: 10.0, height: 15.0 };
+//! let sample = Sample::build(brick, PoreSpec { porosity: 0.1, seed: 7, ..PoreSpec::default() }).unwrap();
+//! assert_eq!(sample.report.n_sites, 2058);
+//! assert_eq!(sample.report.n_pores, 206); // round(0.1 · 2058)
+//! ```
+
+mod error;
+mod packing;
+mod pores;
+mod sample;
+
+pub use error::LatticeError;
+pub use packing::Packing;
+pub use pores::{PoreReport, PoreSpec, Sample, SampleReport};
+pub use sample::{Brick, BrickSpec, PairList};

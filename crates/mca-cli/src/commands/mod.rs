@@ -3,3 +3,4 @@
 
 pub mod fit;
 pub mod percolation;
+pub mod sample;

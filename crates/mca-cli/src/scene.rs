@@ -1,0 +1,238 @@
+//! Scene files: TOML in, validated typed sections out.
+//!
+//! Keys carry SI units in their names (`young_modulus_pa`, `diameter_m`) or are counts in
+//! units of d (`base`, `height`). Every key is documented in `configs/README.md`.
+//! `--set KEY=VALUE` overrides any key without editing the file; the value is read as a
+//! TOML value (`0.3`, `true`, `"fcc"`; a bare word is taken as a string).
+//!
+//! Unknown keys, wrong types and malformed TOML are input errors (exit 2) whose one-line
+//! message names the key. Range checks live with the libraries that own the quantity
+//! (`mca-lattice` for the sample, `mca-core` for the material and the run) and name the
+//! same dotted keys.
+
+use std::path::Path;
+
+use anyhow::Result;
+use serde::{Deserialize, Serialize};
+
+use crate::error::input_error;
+
+/// The scene the `mca run` and `mca sample` commands use when no file is given: a small
+/// porous fcc brick with fracture that finishes in about a minute on 2 cores.
+pub const DEFAULT_SCENE: &str = include_str!("../../../configs/default.toml");
+
+/// `[sample]`: geometry of the brick and its pores.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SampleSection {
+    /// "fcc" (the paper's) or "sc".
+    #[serde(default = "default_packing")]
+    pub packing: String,
+    /// Automaton size d (nearest-neighbour distance), metres.
+    pub diameter_m: f64,
+    /// Side of the square base, units of d (>= 2).
+    pub base: f64,
+    /// Height, units of d (>= 2).
+    pub height: f64,
+    /// Target porosity C in [0, 1).
+    #[serde(default)]
+    pub porosity: f64,
+    /// Seed of the pore placement.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Keep the loading layers free of pores.
+    #[serde(default = "default_true")]
+    pub keep_loading_layers: bool,
+    /// Pore size in neighbour shells (1 = single automata).
+    #[serde(default = "default_pore_size")]
+    pub pore_size: u32,
+    /// Remove solid fragments not connected to both loading layers.
+    #[serde(default = "default_true")]
+    pub remove_fragments: bool,
+}
+
+fn default_packing() -> String {
+    "fcc".into()
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_true() -> bool {
+    true
+}
+fn default_pore_size() -> u32 {
+    1
+}
+
+/// A scene as parsed: the TOML tree after `--set` overrides, kept whole so that each
+/// command reads the sections it needs and the resolved scene can be echoed in outputs.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub table: toml::Table,
+    /// Where the scene came from (a path, or "embedded default").
+    pub source: String,
+}
+
+/// The sections every scene may have. Anything else at the top level is an error.
+const SECTIONS: &[&str] = &["sample", "material", "loading", "run", "output"];
+
+impl Scene {
+    /// Reads a scene file, or the embedded default when `path` is `None`.
+    pub fn load(path: Option<&Path>) -> Result<Scene> {
+        let (text, source) = match path {
+            Some(p) => {
+                let text = std::fs::read_to_string(p).map_err(|e| {
+                    input_error(format!("cannot read scene file {}: {e}", p.display()))
+                })?;
+                (text, p.display().to_string())
+            }
+            None => (DEFAULT_SCENE.to_string(), "embedded default".to_string()),
+        };
+        Scene::parse(&text, source)
+    }
+
+    /// Parses scene text.
+    pub fn parse(text: &str, source: String) -> Result<Scene> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1))
+                .unwrap_or(0);
+            input_error(format!(
+                "malformed TOML in {source} (line {line}): {}",
+                e.message().trim()
+            ))
+        })?;
+        for key in table.keys() {
+            if !SECTIONS.contains(&key.as_str()) {
+                return Err(input_error(format!(
+                    "scene key `{key}` is unknown: allowed sections are {}",
+                    SECTIONS.join(", ")
+                )));
+            }
+            if !table[key].is_table() {
+                return Err(input_error(format!(
+                    "scene key `{key}` must be a [{key}] section"
+                )));
+            }
+        }
+        Ok(Scene { table, source })
+    }
+
+    /// Applies `KEY=VALUE` overrides (`sample.porosity=0.3`).
+    pub fn apply_sets(&mut self, sets: &[String]) -> Result<()> {
+        for set in sets {
+            let (key, value) = set.split_once('=').ok_or_else(|| {
+                input_error(format!(
+                    "--set `{set}` must have the form SECTION.KEY=VALUE"
+                ))
+            })?;
+            let key = key.trim();
+            let (section, field) = key.split_once('.').ok_or_else(|| {
+                input_error(format!("--set key `{key}` must have the form SECTION.KEY"))
+            })?;
+            if !SECTIONS.contains(&section) {
+                return Err(input_error(format!(
+                    "--set key `{key}`: section `{section}` is unknown (allowed: {})",
+                    SECTIONS.join(", ")
+                )));
+            }
+            let value = parse_value(value.trim());
+            let entry = self
+                .table
+                .entry(section.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            match entry {
+                toml::Value::Table(t) => {
+                    t.insert(field.to_string(), value);
+                }
+                _ => {
+                    return Err(input_error(format!(
+                        "scene key `{section}` is not a section"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Deserializes one section (an absent section is read as empty, so required keys
+    /// report themselves as missing).
+    pub fn section<T: for<'de> Deserialize<'de>>(&self, name: &str) -> Result<T> {
+        let value = self
+            .table
+            .get(name)
+            .cloned()
+            .unwrap_or_else(|| toml::Value::Table(toml::Table::new()));
+        serde_path_to_error::deserialize::<_, T>(value).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = one_line(e.inner().message());
+            if path == "." || path.is_empty() {
+                input_error(format!("scene section [{name}]: {inner}"))
+            } else {
+                input_error(format!("scene key `{name}.{path}`: {inner}"))
+            }
+        })
+    }
+}
+
+/// Reads `VALUE` as a TOML value; anything that is not valid TOML is a string, so
+/// `--set sample.packing=sc` works without quotes.
+fn parse_value(text: &str) -> toml::Value {
+    let doc = format!("v = {text}");
+    match toml::from_str::<toml::Table>(&doc) {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(text.into())),
+        Err(_) => toml::Value::String(text.to_string()),
+    }
+}
+
+fn one_line(message: &str) -> String {
+    message.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_overrides_and_types() {
+        let mut scene = Scene::parse(DEFAULT_SCENE, "default".into()).unwrap();
+        scene
+            .apply_sets(&["sample.porosity=0.3".into(), "sample.packing=sc".into()])
+            .unwrap();
+        let s: SampleSection = scene.section("sample").unwrap();
+        assert_eq!(s.porosity, 0.3);
+        assert_eq!(s.packing, "sc");
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let mut scene = Scene::parse(DEFAULT_SCENE, "default".into()).unwrap();
+        scene.apply_sets(&["sample.porosty=0.3".into()]).unwrap();
+        let err = scene
+            .section::<SampleSection>("sample")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("porosty"), "{err}");
+        assert!(!err.contains('\n'));
+    }
+
+    #[test]
+    fn mistyped_value_is_named() {
+        let mut scene = Scene::parse(DEFAULT_SCENE, "default".into()).unwrap();
+        scene.apply_sets(&["sample.base=ten".into()]).unwrap();
+        let err = scene
+            .section::<SampleSection>("sample")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("base"), "{err}");
+    }
+
+    #[test]
+    fn malformed_toml_is_an_input_error() {
+        let err = Scene::parse("[sample\nbase = 1", "x".into()).unwrap_err();
+        assert_eq!(crate::error::exit_code(&err), 2);
+    }
+}

@@ -1,0 +1,35 @@
+//! Typed errors of sample construction. Each names the field and its allowed range.
+
+use thiserror::Error;
+
+/// Why a sample could not be built.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum LatticeError {
+    #[error("sample.base = {base} is out of range: must be a finite number >= 2 (units of d)")]
+    BaseOutOfRange { base: f64 },
+    #[error("sample.height = {height} is out of range: must be a finite number >= 2 (units of d)")]
+    HeightOutOfRange { height: f64 },
+    #[error("sample.diameter_m = {diameter} is out of range: must be finite and > 0")]
+    DiameterOutOfRange { diameter: f64 },
+    #[error("sample.porosity = {porosity} is out of range: must be in [0, 1)")]
+    PorosityOutOfRange { porosity: f64 },
+    #[error(
+        "sample.pore_size = {pore_size} is out of range: must be in 1..=8 (1 = single automata)"
+    )]
+    PoreSizeOutOfRange { pore_size: u32 },
+    #[error(
+        "sample.porosity = {porosity} asks for {requested} pores but only {eligible} sites may be \
+         removed (loading layers are kept intact: set sample.keep_loading_layers = false or lower the porosity)"
+    )]
+    TooManyPores {
+        porosity: f64,
+        requested: usize,
+        eligible: usize,
+    },
+    #[error(
+        "the sample has no solid path between its loading layers (porosity {porosity}): nothing would carry load"
+    )]
+    NoLoadPath { porosity: f64 },
+    #[error("the sample is too large: {sites} sites exceed the u32 id range")]
+    TooLarge { sites: usize },
+}
