@@ -24,6 +24,15 @@
 
 mod classify;
 mod clusters;
+mod lattice;
+mod newman_ziff;
+mod threshold;
 
 pub use classify::{Classification, classify};
 pub use clusters::{ClusterError, Clusters, NO_CLUSTER};
+pub use lattice::{Hop, Lattice, LatticeError, LatticeKind};
+pub use newman_ziff::{FirstWrap, Scratch, run_trial, trial_rng};
+pub use threshold::{
+    Criterion, Method, Par, ThresholdConfig, ThresholdError, ThresholdEstimate, WrapCurve,
+    estimate_threshold, sample_first_wraps,
+};
