@@ -1,0 +1,201 @@
+//! NIST StRD nonlinear regression acceptance: certified parameters, standard deviations
+//! and residual sum of squares from both NIST starting points.
+//!
+//! Owns: the NIST models (analytic gradients, and the same models without gradients to
+//! exercise finite differences) and the data files in `tests/data/nist/` (verbatim copies of
+//! the certified StRD values). Must not know: the laws of the paper.
+//!
+//! Tolerances: NIST certifies 11 digits; the acceptance asks for 6 significant digits in
+//! every parameter and standard deviation and 8 in the RSS. Agreement is measured as
+//! −log₁₀|a − c|/|c| ("digits").
+
+use mca_fit::{FitOptions, Model, fit_curve};
+use serde_json::Value;
+
+struct Nist {
+    name: String,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    starts: [Vec<f64>; 2],
+    certified: Vec<f64>,
+    certified_sd: Vec<f64>,
+    rss: f64,
+}
+
+fn load(name: &str) -> Nist {
+    let path = format!("{}/tests/data/nist/{name}.json", env!("CARGO_MANIFEST_DIR"));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let vec = |k: &str| -> Vec<f64> {
+        v[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_f64().unwrap())
+            .collect()
+    };
+    Nist {
+        name: name.to_string(),
+        x: vec("x"),
+        y: vec("y"),
+        starts: [vec("start1"), vec("start2")],
+        certified: vec("certified"),
+        certified_sd: vec("certified_sd"),
+        rss: v["rss"].as_f64().unwrap(),
+    }
+}
+
+/// Agreement in significant digits.
+fn digits(a: f64, c: f64) -> f64 {
+    let rel = ((a - c) / c).abs();
+    if rel == 0.0 { 16.0 } else { -rel.log10() }
+}
+
+#[derive(Clone, Copy)]
+enum Problem {
+    Misra1a,
+    Chwirut2,
+    Thurber,
+}
+
+struct NistModel {
+    problem: Problem,
+    analytic: bool,
+}
+
+impl Model for NistModel {
+    fn param_names(&self) -> Vec<String> {
+        let p = match self.problem {
+            Problem::Misra1a => 2,
+            Problem::Chwirut2 => 3,
+            Problem::Thurber => 7,
+        };
+        (1..=p).map(|i| format!("b{i}")).collect()
+    }
+    fn value(&self, x: f64, b: &[f64]) -> f64 {
+        match self.problem {
+            Problem::Misra1a => b[0] * (1.0 - (-b[1] * x).exp()),
+            Problem::Chwirut2 => (-b[0] * x).exp() / (b[1] + b[2] * x),
+            Problem::Thurber => {
+                let num = b[0] + b[1] * x + b[2] * x * x + b[3] * x * x * x;
+                let den = 1.0 + b[4] * x + b[5] * x * x + b[6] * x * x * x;
+                num / den
+            }
+        }
+    }
+    fn gradient(&self, x: f64, b: &[f64], g: &mut [f64]) -> bool {
+        if !self.analytic {
+            return false;
+        }
+        match self.problem {
+            Problem::Misra1a => {
+                let e = (-b[1] * x).exp();
+                g[0] = 1.0 - e;
+                g[1] = b[0] * x * e;
+            }
+            Problem::Chwirut2 => {
+                let e = (-b[0] * x).exp();
+                let d = b[1] + b[2] * x;
+                g[0] = -x * e / d;
+                g[1] = -e / (d * d);
+                g[2] = -x * e / (d * d);
+            }
+            Problem::Thurber => {
+                let num = b[0] + b[1] * x + b[2] * x * x + b[3] * x * x * x;
+                let den = 1.0 + b[4] * x + b[5] * x * x + b[6] * x * x * x;
+                let pw = [1.0, x, x * x, x * x * x];
+                for k in 0..4 {
+                    g[k] = pw[k] / den;
+                }
+                for k in 0..3 {
+                    g[4 + k] = -num * pw[k + 1] / (den * den);
+                }
+            }
+        }
+        true
+    }
+}
+
+/// Fits from both starts and returns the worst digits of (params, sd, rss) per start.
+fn check(problem: Problem, name: &str, analytic: bool, need: (f64, f64, f64)) {
+    let data = load(name);
+    let model = NistModel { problem, analytic };
+    for (s, start) in data.starts.iter().enumerate() {
+        let r = fit_curve(
+            &model,
+            &data.x,
+            &data.y,
+            None,
+            start,
+            &FitOptions::default(),
+        )
+        .unwrap_or_else(|e| panic!("{} start {}: {e}", data.name, s + 1));
+        let dp = (0..start.len())
+            .map(|j| digits(r.params[j], data.certified[j]))
+            .fold(f64::INFINITY, f64::min);
+        let ds = (0..start.len())
+            .map(|j| digits(r.stderr[j], data.certified_sd[j]))
+            .fold(f64::INFINITY, f64::min);
+        let dr = digits(r.rss, data.rss);
+        eprintln!(
+            "{} start {} analytic={analytic}: params {dp:.1} digits, sd {ds:.1}, rss {dr:.1} \
+             ({} iterations, {} evaluations, {:?})",
+            data.name,
+            s + 1,
+            r.iterations,
+            r.evaluations,
+            r.reason
+        );
+        assert!(r.converged, "{} start {}: {:?}", data.name, s + 1, r.reason);
+        assert!(
+            dp >= need.0,
+            "{} start {}: params {dp:.2} digits {:?}",
+            data.name,
+            s + 1,
+            r.params
+        );
+        assert!(
+            ds >= need.1,
+            "{} start {}: sd {ds:.2} digits {:?}",
+            data.name,
+            s + 1,
+            r.stderr
+        );
+        assert!(
+            dr >= need.2,
+            "{} start {}: rss {dr:.2} digits {}",
+            data.name,
+            s + 1,
+            r.rss
+        );
+    }
+}
+
+// The acceptance: 6 digits in parameters and standard deviations, 8 in the RSS.
+const ACCEPT: (f64, f64, f64) = (6.0, 6.0, 8.0);
+
+#[test]
+fn misra1a_analytic() {
+    check(Problem::Misra1a, "Misra1a", true, ACCEPT);
+}
+#[test]
+fn chwirut2_analytic() {
+    check(Problem::Chwirut2, "Chwirut2", true, ACCEPT);
+}
+#[test]
+fn thurber_analytic() {
+    check(Problem::Thurber, "Thurber", true, ACCEPT);
+}
+
+// Without gradients the solver iterates on forward differences and the report uses
+// central differences: the same acceptance must hold.
+#[test]
+fn misra1a_finite_differences() {
+    check(Problem::Misra1a, "Misra1a", false, ACCEPT);
+}
+#[test]
+fn chwirut2_finite_differences() {
+    check(Problem::Chwirut2, "Chwirut2", false, ACCEPT);
+}
+#[test]
+fn thurber_finite_differences() {
+    check(Problem::Thurber, "Thurber", false, ACCEPT);
+}
