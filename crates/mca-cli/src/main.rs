@@ -6,11 +6,8 @@
 //! Exit codes: 0 success, 2 bad input (usage, scene or data errors; nothing written),
 //! 1 a run that failed after it started (what was computed is kept and marked incomplete).
 
-mod commands;
-mod error;
-mod scene;
-
 use clap::{Parser, Subcommand};
+use mca_cli::{commands, error};
 
 /// Movable cellular automaton simulations of porous brittle ceramics.
 #[derive(Parser)]
