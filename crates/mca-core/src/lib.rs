@@ -1,7 +1,54 @@
 //! # mca-core
 //!
-//! The movable cellular automaton (MCA) physics of `docs/mca-model.md`: state as struct of
-//! arrays, the fixed stage sequence of a time step, interaction laws, fracture criteria,
-//! boundary conditions, and the observer through which a run reports.
+//! The movable cellular automaton (MCA) physics of `mca-model.md` (Smolin et al., Eng. Fract.
+//! Mech. 130 (2014) 53–64): state as struct of arrays, the fixed stage sequence of a time step,
+//! interaction laws, fracture criteria, boundary conditions, the uniaxial compression scene and
+//! the observer through which a run reports.
 //!
 //! Must not know about: files, TOML/JSON/CSV, the command line, progress bars.
+//!
+//! Code map: [`material`] (E, ν, ρ, σc → G, K, D, c_p), [`state`] (arrays), [`surface`]
+//! (free-surface rules), [`law`] (normal, shear, rotation, contact), [`fracture`] (criteria),
+//! [`boundary`] (kinematic conditions), [`timestep`] (dt and its limit), [`step`] (the stages),
+//! [`simulation`] (a stepped simulation with its own thread pool), [`observe`] (rows, progress,
+//! cancel), [`compression`] (the paper's scene and its summary).
+//!
+//! ```
+//! use mca_core::{CompressionScene, EngineParams, Material, Recorder, run_compression};
+//! use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
+//!
+//! let brick = BrickSpec { packing: Packing::Fcc, diameter_m: 1e-6, base: 4.0, height: 6.0 };
+//! let sample = Sample::build(brick, PoreSpec { porosity: 0.0, ..PoreSpec::default() }).unwrap();
+//! let material = Material::zro2(f64::INFINITY); // E = 80 GPa, ν = 0.3, no fracture
+//! let engine = EngineParams { threads: 1, ..EngineParams::default() };
+//! let scene = CompressionScene { max_strain: 2e-3, velocity_m_s: 1.0, ..CompressionScene::default() };
+//! let mut rows = Recorder::default();
+//! let report = run_compression(&sample, &material, &engine, &scene, &mut rows).unwrap();
+//! assert!(report.complete);
+//! let e = report.summary.e_eff_pa;
+//! assert!(e > 60e9 && e < 85e9, "E_eff = {e}");
+//! assert!(!rows.rows.is_empty());
+//! ```
+
+pub mod boundary;
+pub mod compression;
+pub mod error;
+pub mod fracture;
+pub mod law;
+pub mod material;
+pub mod observe;
+pub mod simulation;
+pub mod state;
+pub mod step;
+pub mod surface;
+pub mod timestep;
+
+pub use compression::{CompressionScene, RunReport, StopReason, Summary, run_compression};
+pub use error::CoreError;
+pub use fracture::Fracture;
+pub use material::Material;
+pub use observe::{Control, DiagramRow, NoObserver, Observer, Progress, Recorder};
+pub use simulation::{Energy, EngineParams, Simulation};
+pub use state::{PairState, State};
+pub use step::{Predictor, StageTimers};
+pub use surface::SurfaceRule;

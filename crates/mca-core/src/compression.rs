@@ -1,0 +1,504 @@
+//! The uniaxial compression scene (S0 §3; mca-model.md §8): build the simulation, load the top
+//! layer with [`UniaxialCompression`], record the loading diagram, stop at the maximum strain or
+//! after the stress fell below a fraction of its peak, and summarise.
+//!
+//! Measurement conventions (docs/model.md "Measurement"):
+//! - stress = reaction force on the top layer / the nominal area a² (`Sample::nominal_area_m2`,
+//!   = N_layer·d² for fcc);
+//! - strain = top displacement / loaded length h (`Sample::loaded_length_m`, between the centres
+//!   of the loading layers);
+//! - E_eff: least-squares slope of stress against strain over the window
+//!   [`fit_window[0]`, `fit_window[1]`] × ε_ref, with ε_ref the strain at the first broken pair
+//!   (the last strain if nothing broke);
+//! - ν_eff: slope of the mean lateral strain of the middle third of the sample (automata whose
+//!   initial height lies in [h/3, 2h/3]; per axis the least-squares homogeneous strain of their
+//!   displacements) over the same window.
+//!
+//! Owns: the scene knobs and their defaults, the stop criteria and the summary. Knows nothing
+//! about files or the command line.
+
+use std::time::Instant;
+
+use mca_lattice::Sample;
+
+use crate::boundary::uniaxial::{TOP, UniaxialCompression};
+use crate::error::{CoreError, check};
+use crate::material::Material;
+use crate::observe::{Control, DiagramRow, Observer, Progress};
+use crate::simulation::{EngineParams, Simulation};
+use crate::step::StageTimers;
+
+/// Knobs of a compression run. Defaults: [`CompressionScene::default`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompressionScene {
+    /// Final speed of the top layer, m/s. Default 0.5 (the paper's 0.01 m/s costs 50× more
+    /// steps; E_eff and strength change by less than the measured tolerance, docs/model.md).
+    pub velocity_m_s: f64,
+    /// Ramp time of the smooth velocity ramp, s. `None` (the default): 10 h/c_p.
+    pub ramp_time_s: Option<f64>,
+    /// Stop at this nominal strain. Default 0.05.
+    pub max_strain: f64,
+    /// Stop when, after the peak and after the first broken pair, the stress fell below this
+    /// fraction of the peak. Default 0.5.
+    pub stop_drop_fraction: f64,
+    /// Hard cap on steps. Default 10 000 000.
+    pub max_steps: u64,
+    /// Loading-diagram row interval in steps. `0` (the default): one row per 1/1000 of
+    /// `max_strain`, at least every step.
+    pub row_every_steps: u64,
+    /// Progress interval in steps. Default 1000.
+    pub progress_every_steps: u64,
+    /// E_eff/ν_eff window as fractions of the reference strain. Default [0.4, 0.9].
+    pub fit_window: [f64; 2],
+}
+
+impl Default for CompressionScene {
+    fn default() -> Self {
+        CompressionScene {
+            velocity_m_s: 0.5,
+            ramp_time_s: None,
+            max_strain: 0.05,
+            stop_drop_fraction: 0.5,
+            max_steps: 10_000_000,
+            row_every_steps: 0,
+            progress_every_steps: 1000,
+            fit_window: [0.4, 0.9],
+        }
+    }
+}
+
+impl CompressionScene {
+    pub fn validate(&self) -> Result<(), CoreError> {
+        check(
+            "loading.velocity_m_s",
+            self.velocity_m_s,
+            self.velocity_m_s > 0.0,
+            "must be > 0",
+        )?;
+        if let Some(t) = self.ramp_time_s {
+            check("loading.ramp_time_s", t, t >= 0.0, "must be >= 0")?;
+        }
+        check(
+            "loading.max_strain",
+            self.max_strain,
+            self.max_strain > 0.0 && self.max_strain < 0.5,
+            "must be in (0, 0.5)",
+        )?;
+        check(
+            "loading.stop_drop_fraction",
+            self.stop_drop_fraction,
+            (0.0..1.0).contains(&self.stop_drop_fraction),
+            "must be in [0, 1)",
+        )?;
+        check(
+            "loading.max_steps",
+            self.max_steps as f64,
+            self.max_steps >= 1,
+            "must be >= 1",
+        )?;
+        check(
+            "output.progress_every_steps",
+            self.progress_every_steps as f64,
+            self.progress_every_steps >= 1,
+            "must be >= 1",
+        )?;
+        let [a, b] = self.fit_window;
+        check(
+            "analysis.fit_window",
+            a,
+            a >= 0.0 && a < b && b <= 1.0 && b.is_finite(),
+            "must satisfy 0 <= start < end <= 1",
+        )?;
+        Ok(())
+    }
+}
+
+/// Why a run stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    MaxStrain,
+    StressDrop,
+    MaxSteps,
+    /// The observer asked to stop.
+    Cancelled,
+    /// The state became non-finite (see [`RunReport::error`]).
+    NonFinite,
+}
+
+/// The summary of a run.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Summary {
+    /// Effective Young's modulus (slope of the first linear part), Pa. NaN if the window held < 3 rows.
+    pub e_eff_pa: f64,
+    /// Effective Poisson's ratio over the same window.
+    pub nu_eff: f64,
+    /// Strain window of the fit.
+    pub fit_strain_window: [f64; 2],
+    pub fit_rows: usize,
+    /// Peak stress, Pa, and the strain where it occurred.
+    pub strength_pa: f64,
+    pub strain_at_peak: f64,
+    /// Strain at the first broken pair (NaN if none broke).
+    pub strain_at_first_break: f64,
+    pub final_strain: f64,
+    pub broken_pairs: usize,
+    pub porosity: f64,
+    pub n_automata: usize,
+    pub n_pairs: usize,
+    pub steps: u64,
+    pub dt_s: f64,
+    pub dt_factor: f64,
+    pub velocity_m_s: f64,
+    pub ramp_time_s: f64,
+    pub stress_area_m2: f64,
+    pub loaded_length_m: f64,
+    pub wall_s: f64,
+    pub automaton_steps_per_s: f64,
+    pub threads: usize,
+    pub seed: u64,
+    pub surface_rule: &'static str,
+    pub predictor: &'static str,
+    pub memory_bytes_per_automaton: f64,
+}
+
+/// The outcome of a run: the summary of what was computed, whether it is complete, and why it stopped.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    pub summary: Summary,
+    pub stop: StopReason,
+    /// False when cancelled or failed: the diagram so far is valid, but the run did not reach a stop criterion.
+    pub complete: bool,
+    /// The error that stopped a failed run (non-finite state, with step and automaton).
+    pub error: Option<CoreError>,
+    pub timers: StageTimers,
+}
+
+/// Runs a uniaxial compression of `sample`. Input errors are returned before any step; a run
+/// that goes non-finite returns `Ok` with `complete = false` and the error in `error`.
+pub fn run_compression(
+    sample: &Sample,
+    material: &Material,
+    engine: &EngineParams,
+    scene: &CompressionScene,
+    observer: &mut dyn Observer,
+) -> Result<RunReport, CoreError> {
+    Ok(CompressionRun::new(sample, material, engine, scene)?.run(observer))
+}
+
+/// A prepared compression run: built (and validated) first, run later. Between the two, the
+/// simulation can be inspected or modified through [`CompressionRun::simulation_mut`].
+pub struct CompressionRun<'s> {
+    sample: &'s Sample,
+    material: Material,
+    engine: EngineParams,
+    scene: CompressionScene,
+    sim: Simulation,
+    ramp: f64,
+}
+
+impl<'s> CompressionRun<'s> {
+    pub fn new(
+        sample: &'s Sample,
+        material: &Material,
+        engine: &EngineParams,
+        scene: &CompressionScene,
+    ) -> Result<CompressionRun<'s>, CoreError> {
+        scene.validate()?;
+        let mut sim = Simulation::new(sample, material, engine)?;
+        if sample.top.is_empty() || sample.bottom.is_empty() {
+            return Err(CoreError::BadSample {
+                reason: "the sample has no loading layers".into(),
+            });
+        }
+        let ramp = scene
+            .ramp_time_s
+            .unwrap_or(10.0 * sample.loaded_length_m / material.p_wave_speed());
+        let bc = UniaxialCompression {
+            velocity_m_s: scene.velocity_m_s,
+            ramp_time_s: ramp,
+        };
+        sim.set_boundary(Box::new(bc), &[&sample.bottom, &sample.top])?;
+        debug_assert_eq!(TOP, 2);
+        Ok(CompressionRun {
+            sample,
+            material: *material,
+            engine: *engine,
+            scene: *scene,
+            sim,
+            ramp,
+        })
+    }
+
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    pub fn simulation_mut(&mut self) -> &mut Simulation {
+        &mut self.sim
+    }
+
+    /// Runs to a stop criterion, a cancel from the observer, or a non-finite state.
+    pub fn run(self, observer: &mut dyn Observer) -> RunReport {
+        let CompressionRun {
+            sample,
+            material,
+            engine,
+            scene,
+            mut sim,
+            ramp,
+        } = self;
+        let material = &material;
+        let engine = &engine;
+        let scene = &scene;
+        let h = sample.loaded_length_m;
+        let area = sample.nominal_area_m2();
+        // middle third (initial heights) for the lateral strain
+        let z_lo = sample
+            .positions
+            .iter()
+            .map(|p| p[2])
+            .fold(f64::INFINITY, f64::min);
+        let middle: Vec<u32> = (0..sample.len() as u32)
+            .filter(|&a| {
+                let z = sample.positions[a as usize][2] - z_lo;
+                z >= h / 3.0 && z <= 2.0 * h / 3.0
+            })
+            .collect();
+        let lateral = LateralGauge::new(sample, &middle);
+        let top_z0: f64 = sample
+            .top
+            .iter()
+            .map(|&a| sample.positions[a as usize][2])
+            .sum::<f64>()
+            / sample.top.len().max(1) as f64;
+
+        let steps_to_max = ((scene.max_strain * h / scene.velocity_m_s + 0.5 * ramp) / sim.dt_s())
+            .ceil()
+            .max(1.0);
+        let row_every = if scene.row_every_steps > 0 {
+            scene.row_every_steps
+        } else {
+            ((steps_to_max / 1000.0) as u64).max(1)
+        };
+        let mut rows: Vec<DiagramRow> =
+            Vec::with_capacity((steps_to_max as u64 / row_every + 16).min(1 << 20) as usize);
+
+        let start = Instant::now();
+        let mut peak = (0.0f64, 0.0f64);
+        let mut first_break = f64::NAN;
+        let mut stop = StopReason::MaxSteps;
+        let mut error = None;
+        let mut last_strain = 0.0;
+        let mut last_stress = 0.0;
+        for _ in 0..scene.max_steps {
+            if let Err(e) = sim.step() {
+                error = Some(e);
+                stop = StopReason::NonFinite;
+                break;
+            }
+            let n = sim.steps();
+            let strain = strain_of(&sim, &sample.top, top_z0, h);
+            if first_break.is_nan() && sim.broken_pairs() > 0 {
+                first_break = strain;
+            }
+            let at_row = n % row_every == 0;
+            let at_progress = n % scene.progress_every_steps == 0;
+            if at_row || at_progress || strain >= scene.max_strain {
+                // the reaction on the top layer: the internal force pushing it up, Σ F_z
+                let stress = sim.force_z_on(&sample.top) / area;
+                last_strain = strain;
+                last_stress = stress;
+                if stress > peak.0 {
+                    peak = (stress, strain);
+                }
+                if at_row || strain >= scene.max_strain {
+                    let e = sim.energy();
+                    let row = DiagramRow {
+                        step: n,
+                        time_s: sim.time_s(),
+                        strain,
+                        stress_pa: stress,
+                        lateral_strain: lateral.strain(sim.state()),
+                        kinetic_energy_j: e.kinetic_j,
+                        elastic_energy_j: e.internal_work_j,
+                        broken_pairs: sim.broken_pairs(),
+                    };
+                    observer.row(&row);
+                    rows.push(row);
+                }
+                if strain >= scene.max_strain {
+                    stop = StopReason::MaxStrain;
+                    break;
+                }
+                if sim.broken_pairs() > 0
+                    && strain > peak.1
+                    && stress < scene.stop_drop_fraction * peak.0
+                {
+                    stop = StopReason::StressDrop;
+                    break;
+                }
+                if at_progress {
+                    let p = Progress {
+                        step: n,
+                        time_s: sim.time_s(),
+                        strain,
+                        max_strain: scene.max_strain,
+                        stress_pa: stress,
+                        peak_stress_pa: peak.0,
+                        broken_pairs: sim.broken_pairs(),
+                        wall_s: start.elapsed().as_secs_f64(),
+                    };
+                    if observer.progress(&p, sim.state()) == Control::Stop {
+                        stop = StopReason::Cancelled;
+                        break;
+                    }
+                }
+            }
+        }
+        let _ = last_stress;
+        let wall = start.elapsed().as_secs_f64();
+        observer.finished(sim.state());
+
+        let eps_ref = if first_break.is_nan() {
+            last_strain
+        } else {
+            first_break
+        };
+        let window = [scene.fit_window[0] * eps_ref, scene.fit_window[1] * eps_ref];
+        let in_window: Vec<&DiagramRow> = rows
+            .iter()
+            .filter(|r| r.strain >= window[0] && r.strain <= window[1])
+            .collect();
+        let (e_eff, nu_eff) = if in_window.len() >= 3 {
+            let xs: Vec<f64> = in_window.iter().map(|r| r.strain).collect();
+            let e = slope(
+                &xs,
+                &in_window.iter().map(|r| r.stress_pa).collect::<Vec<_>>(),
+            );
+            let nu = slope(
+                &xs,
+                &in_window
+                    .iter()
+                    .map(|r| r.lateral_strain)
+                    .collect::<Vec<_>>(),
+            );
+            (e, nu)
+        } else {
+            (f64::NAN, f64::NAN)
+        };
+        let n = sim.state().n_automata();
+        let summary = Summary {
+            e_eff_pa: e_eff,
+            nu_eff,
+            fit_strain_window: window,
+            fit_rows: in_window.len(),
+            strength_pa: peak.0,
+            strain_at_peak: peak.1,
+            strain_at_first_break: first_break,
+            final_strain: last_strain,
+            broken_pairs: sim.broken_pairs(),
+            porosity: sample.report.porosity,
+            n_automata: n,
+            n_pairs: sim.state().n_pairs(),
+            steps: sim.steps(),
+            dt_s: sim.dt_s(),
+            dt_factor: sim.dt_s() / crate::timestep::time_unit(material, sample.brick.diameter_m),
+            velocity_m_s: scene.velocity_m_s,
+            ramp_time_s: ramp,
+            stress_area_m2: area,
+            loaded_length_m: h,
+            wall_s: wall,
+            automaton_steps_per_s: n as f64 * sim.steps() as f64 / wall.max(1e-9),
+            threads: sim.threads(),
+            seed: sample.pores.seed,
+            surface_rule: engine.surface_rule.name(),
+            predictor: engine.predictor.name(),
+            memory_bytes_per_automaton: sim.state().memory_bytes() as f64 / n as f64,
+        };
+        let complete = matches!(
+            stop,
+            StopReason::MaxStrain | StopReason::StressDrop | StopReason::MaxSteps
+        );
+        RunReport {
+            summary,
+            stop,
+            complete,
+            error,
+            timers: *sim.timers(),
+        }
+    }
+}
+
+fn strain_of(sim: &Simulation, top: &[u32], top_z0: f64, h: f64) -> f64 {
+    let x = &sim.state().automata.position;
+    let z: f64 = top.iter().map(|&a| x[a as usize][2]).sum::<f64>() / top.len().max(1) as f64;
+    (top_z0 - z) / h
+}
+
+/// Least-squares slope of y on x (with intercept).
+pub(crate) fn slope(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let mx = x.iter().sum::<f64>() / n;
+    let my = y.iter().sum::<f64>() / n;
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    sxy / sxx
+}
+
+/// Mean lateral strain of a set of automata: per axis x, y the least-squares homogeneous strain
+/// Σ (X − X̄)(u − ū) / Σ (X − X̄)², averaged over x and y.
+struct LateralGauge {
+    members: Vec<u32>,
+    x0: Vec<[f64; 2]>,
+    mean0: [f64; 2],
+    sxx: [f64; 2],
+}
+
+impl LateralGauge {
+    fn new(sample: &Sample, members: &[u32]) -> LateralGauge {
+        let x0: Vec<[f64; 2]> = members
+            .iter()
+            .map(|&a| {
+                [
+                    sample.positions[a as usize][0],
+                    sample.positions[a as usize][1],
+                ]
+            })
+            .collect();
+        let n = x0.len().max(1) as f64;
+        let mean0 = [
+            x0.iter().map(|p| p[0]).sum::<f64>() / n,
+            x0.iter().map(|p| p[1]).sum::<f64>() / n,
+        ];
+        let sxx = [0, 1].map(|k| x0.iter().map(|p| (p[k] - mean0[k]).powi(2)).sum::<f64>());
+        LateralGauge {
+            members: members.to_vec(),
+            x0,
+            mean0,
+            sxx,
+        }
+    }
+
+    fn strain(&self, state: &crate::state::State) -> f64 {
+        let x = &state.automata.position;
+        let n = self.members.len().max(1) as f64;
+        let mut eps = [0.0; 2];
+        for k in 0..2 {
+            let mean_u = self
+                .members
+                .iter()
+                .zip(&self.x0)
+                .map(|(&a, p)| x[a as usize][k] - p[k])
+                .sum::<f64>()
+                / n;
+            let s: f64 = self
+                .members
+                .iter()
+                .zip(&self.x0)
+                .map(|(&a, p)| (p[k] - self.mean0[k]) * (x[a as usize][k] - p[k] - mean_u))
+                .sum();
+            eps[k] = s / self.sxx[k];
+        }
+        0.5 * (eps[0] + eps[1])
+    }
+}

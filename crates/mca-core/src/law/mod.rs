@@ -1,0 +1,18 @@
+//! The interaction laws of a pair, one file each: the many-body normal law (mca-model.md §1–2),
+//! the tangential law with its objective history rotation (§3), the relative-rotation moment
+//! (§4) and the compression-only frictional contact of broken pairs (§7).
+//!
+//! Each law is a small `Copy` struct of precomputed constants with `#[inline]` kernels on plain
+//! numbers, so the pair stage stays branch-light and allocation-free. The laws know nothing
+//! about arrays, stages or threads. Single material: the constants are those of one
+//! `Material` (heterogeneous materials would make them per-pair lookups).
+
+pub mod contact;
+pub mod normal;
+pub mod rotation;
+pub mod shear;
+
+pub use contact::CoulombContact;
+pub use normal::NormalLaw;
+pub use rotation::RotationLaw;
+pub use shear::{ShearLaw, rotate};

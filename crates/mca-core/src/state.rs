@@ -1,0 +1,347 @@
+//! The simulation state as a struct of arrays: one flat `Vec` per automaton quantity and one per
+//! pair quantity, indexed by `u32` ids (mca-model.md "State").
+//!
+//! Owns: the layout, the construction from an `mca_lattice::Sample` (mass, inertia, volume,
+//! contact areas, initial distances and directions) and the scratch arrays the stages share.
+//! Knows nothing about the order of the stages or about loading.
+//!
+//! Units: SI. Stresses are tension-positive. Symmetric tensors are stored as
+//! `[xx, yy, zz, yz, xz, xy]`.
+
+use mca_lattice::Sample;
+
+use crate::error::CoreError;
+use crate::material::Material;
+use crate::surface::{SurfaceRule, divisors_and_areas};
+
+/// Where a pair stands with respect to fracture and contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum PairState {
+    /// Bonded: carries tension, compression, shear and moment.
+    Bonded = 0,
+    /// Broken, in contact: compression only, Coulomb friction on shear and moment.
+    Contact = 1,
+    /// Broken and open: no interaction until the distance falls below the contact distance.
+    Open = 2,
+}
+
+/// Per-automaton arrays.
+#[derive(Debug, Clone, Default)]
+pub struct Automata {
+    pub position: Vec<[f64; 3]>,
+    pub velocity: Vec<[f64; 3]>,
+    /// Rotation vector θ, summed as small rotations (mca-model.md §6).
+    pub rotation: Vec<[f64; 3]>,
+    pub angular_velocity: Vec<[f64; 3]>,
+    /// Force F^n and torque M^n of the last completed step.
+    pub force: Vec<[f64; 3]>,
+    pub torque: Vec<[f64; 3]>,
+    pub mass: Vec<f64>,
+    /// Moment of inertia J = 0.4 m r_eq² of the equal-volume ball (mca-model.md §5).
+    pub inertia: Vec<f64>,
+    /// Homogenisation volume V_i = V_0 · c_i / c_bulk of the surface rule.
+    pub volume: Vec<f64>,
+    /// Stress tensor σ_i (symmetrised), `[xx, yy, zz, yz, xz, xy]`.
+    pub stress: Vec<[f64; 6]>,
+    /// Mean stress σm^n = tr σ / 3 and σm^(n−1).
+    pub mean_stress: Vec<f64>,
+    pub mean_stress_prev: Vec<f64>,
+    /// Scratch: the mean-stress increment Δσm of the step in progress.
+    pub mean_stress_increment: Vec<f64>,
+    /// Strength σc_i.
+    pub strength: Vec<f64>,
+    /// Boundary-condition group (0 = free; the boundary condition defines the others).
+    pub group: Vec<u8>,
+}
+
+/// Per-pair arrays. `first[p] < second[p]`; n points from first to second.
+#[derive(Debug, Clone, Default)]
+pub struct Pairs {
+    pub first: Vec<u32>,
+    pub second: Vec<u32>,
+    /// CSR: the pairs of automaton a, ascending, are `site_pairs[offsets[a]..offsets[a + 1]]`.
+    pub offsets: Vec<u32>,
+    pub site_pairs: Vec<u32>,
+    pub state: Vec<PairState>,
+    /// Distance r^n and direction n^n at the last completed step (the reference of the increment).
+    pub distance: Vec<f64>,
+    pub direction: Vec<[f64; 3]>,
+    /// Normal specific force σ_p (Pa, tension-positive).
+    pub normal_stress: Vec<f64>,
+    /// Strains ε_ij (of `first`) and ε_ji (of `second`); q = R(1 + ε).
+    pub strain_first: Vec<f64>,
+    pub strain_second: Vec<f64>,
+    /// Tangential specific force τ_p acting on `first` (Pa), ⊥ n.
+    pub shear_stress: Vec<[f64; 3]>,
+    /// Relative-rotation specific moment μ_p acting on `first` (Pa·m).
+    pub moment: Vec<[f64; 3]>,
+    /// Contact area S_p (m²).
+    pub area: Vec<f64>,
+    /// Contact distance r_c of a broken pair: open while r ≥ r_c (∞ while bonded).
+    pub contact_distance: Vec<f64>,
+    /// Scratch: the normal distance increment of the step in progress.
+    pub(crate) distance_increment: Vec<f64>,
+    /// Scratch: trial mean-stress contributions (passes 1–2), then the pair force F_p on `first`.
+    pub(crate) scratch: Vec<[f64; 3]>,
+}
+
+/// The whole state plus the constants every stage needs.
+#[derive(Debug, Clone)]
+pub struct State {
+    pub automata: Automata,
+    pub pairs: Pairs,
+    /// Automaton radius R = d/2 (m).
+    pub radius: f64,
+    /// Bulk contact area S_0 and cell volume V_0 of the packing.
+    pub contact_area0: f64,
+    pub volume0: f64,
+    /// Divisor c_i of the surface rule, per automaton (c_bulk in the bulk).
+    pub divisor: Vec<f64>,
+    pub surface_rule: SurfaceRule,
+}
+
+impl State {
+    /// Builds the state of `sample` at rest, all pairs bonded and stress-free.
+    pub fn new(
+        sample: &Sample,
+        material: &Material,
+        rule: SurfaceRule,
+    ) -> Result<State, CoreError> {
+        material.validate()?;
+        let n = sample.positions.len();
+        let pl = &sample.pairs;
+        if n == 0 {
+            return Err(CoreError::BadSample {
+                reason: "no automata".into(),
+            });
+        }
+        if pl.first.len() != pl.second.len()
+            || pl.offsets.len() != n + 1
+            || pl.site_pairs.len() != 2 * pl.len()
+        {
+            return Err(CoreError::BadSample {
+                reason: "inconsistent pair list".into(),
+            });
+        }
+        let d = sample.brick.diameter_m;
+        let packing = sample.brick.packing;
+        let s0 = packing.contact_area(d);
+        let v0 = packing.cell_volume(d);
+        let mass = material.density_kg_m3 * v0;
+        let r_eq = (3.0 * v0 / (4.0 * std::f64::consts::PI)).cbrt();
+        let inertia = 0.4 * mass * r_eq * r_eq;
+        let np = pl.len();
+        let mut distance = Vec::with_capacity(np);
+        let mut direction = Vec::with_capacity(np);
+        for p in 0..np {
+            let (i, j) = (pl.first[p] as usize, pl.second[p] as usize);
+            if i >= n || j >= n || i >= j {
+                return Err(CoreError::BadSample {
+                    reason: format!("pair {p} ({i}, {j}) is not first < second < n"),
+                });
+            }
+            let rv = sub(sample.positions[j], sample.positions[i]);
+            let r = norm(rv);
+            if !(r.is_finite() && r > 0.0) {
+                return Err(CoreError::BadSample {
+                    reason: format!("pair {p} has zero or non-finite length"),
+                });
+            }
+            distance.push(r);
+            direction.push(scale(rv, 1.0 / r));
+        }
+        if let Some(a) = sample
+            .positions
+            .iter()
+            .position(|x| x.iter().any(|c| !c.is_finite()))
+        {
+            return Err(CoreError::BadSample {
+                reason: format!("automaton {a} has a non-finite position"),
+            });
+        }
+        let mut plain = vec![false; n];
+        let mut group = vec![0u8; n];
+        for &a in &sample.bottom {
+            plain[a as usize] = true;
+            group[a as usize] = 0;
+        }
+        for &a in &sample.top {
+            plain[a as usize] = true;
+        }
+        let (divisor, area_factor) =
+            divisors_and_areas(rule, n, &pl.first, &pl.second, &direction, &plain, packing);
+        let c_bulk = packing.coordination() as f64 / 3.0;
+        let zeros3 = vec![[0.0; 3]; n];
+        let automata = Automata {
+            position: sample.positions.clone(),
+            velocity: zeros3.clone(),
+            rotation: zeros3.clone(),
+            angular_velocity: zeros3.clone(),
+            force: zeros3.clone(),
+            torque: zeros3,
+            mass: vec![mass; n],
+            inertia: vec![inertia; n],
+            volume: divisor.iter().map(|c| v0 * c / c_bulk).collect(),
+            stress: vec![[0.0; 6]; n],
+            mean_stress: vec![0.0; n],
+            mean_stress_prev: vec![0.0; n],
+            mean_stress_increment: vec![0.0; n],
+            strength: vec![material.strength_pa; n],
+            group,
+        };
+        let pairs = Pairs {
+            first: pl.first.clone(),
+            second: pl.second.clone(),
+            offsets: pl.offsets.clone(),
+            site_pairs: pl.site_pairs.clone(),
+            state: vec![PairState::Bonded; np],
+            distance,
+            direction,
+            normal_stress: vec![0.0; np],
+            strain_first: vec![0.0; np],
+            strain_second: vec![0.0; np],
+            shear_stress: vec![[0.0; 3]; np],
+            moment: vec![[0.0; 3]; np],
+            area: area_factor.iter().map(|a| a * s0).collect(),
+            contact_distance: vec![f64::INFINITY; np],
+            distance_increment: vec![0.0; np],
+            scratch: vec![[0.0; 3]; np],
+        };
+        Ok(State {
+            automata,
+            pairs,
+            radius: 0.5 * d,
+            contact_area0: s0,
+            volume0: v0,
+            divisor,
+            surface_rule: rule,
+        })
+    }
+
+    pub fn n_automata(&self) -> usize {
+        self.automata.position.len()
+    }
+
+    pub fn n_pairs(&self) -> usize {
+        self.pairs.first.len()
+    }
+
+    /// Number of pairs that are no longer bonded.
+    pub fn broken_pairs(&self) -> usize {
+        self.pairs
+            .state
+            .iter()
+            .filter(|&&s| s != PairState::Bonded)
+            .count()
+    }
+
+    /// Kinetic energy (translation + rotation), J.
+    pub fn kinetic_energy(&self) -> f64 {
+        let a = &self.automata;
+        (0..self.n_automata())
+            .map(|i| {
+                0.5 * a.mass[i] * dot(a.velocity[i], a.velocity[i])
+                    + 0.5 * a.inertia[i] * dot(a.angular_velocity[i], a.angular_velocity[i])
+            })
+            .sum()
+    }
+
+    /// Total linear momentum Σ m v.
+    pub fn linear_momentum(&self) -> [f64; 3] {
+        let a = &self.automata;
+        let mut p = [0.0; 3];
+        for i in 0..self.n_automata() {
+            p = add(p, scale(a.velocity[i], a.mass[i]));
+        }
+        p
+    }
+
+    /// Total angular momentum about the origin, Σ (m x × v + J ω).
+    pub fn angular_momentum(&self) -> [f64; 3] {
+        let a = &self.automata;
+        let mut l = [0.0; 3];
+        for i in 0..self.n_automata() {
+            l = add(
+                l,
+                add(
+                    scale(cross(a.position[i], a.velocity[i]), a.mass[i]),
+                    scale(a.angular_velocity[i], a.inertia[i]),
+                ),
+            );
+        }
+        l
+    }
+
+    /// Memory held by the state, in bytes (capacities of every array).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        let a = &self.automata;
+        let p = &self.pairs;
+        let v3 = |v: &Vec<[f64; 3]>| v.capacity() * 24;
+        let f = |v: &Vec<f64>| v.capacity() * 8;
+        let u = |v: &Vec<u32>| v.capacity() * 4;
+        v3(&a.position)
+            + v3(&a.velocity)
+            + v3(&a.rotation)
+            + v3(&a.angular_velocity)
+            + v3(&a.force)
+            + v3(&a.torque)
+            + f(&a.mass)
+            + f(&a.inertia)
+            + f(&a.volume)
+            + a.stress.capacity() * 48
+            + f(&a.mean_stress)
+            + f(&a.mean_stress_prev)
+            + f(&a.mean_stress_increment)
+            + f(&a.strength)
+            + a.group.capacity()
+            + u(&p.first)
+            + u(&p.second)
+            + u(&p.offsets)
+            + u(&p.site_pairs)
+            + p.state.capacity()
+            + f(&p.distance)
+            + v3(&p.direction)
+            + f(&p.normal_stress)
+            + f(&p.strain_first)
+            + f(&p.strain_second)
+            + v3(&p.shear_stress)
+            + v3(&p.moment)
+            + f(&p.area)
+            + f(&p.contact_distance)
+            + f(&p.distance_increment)
+            + v3(&p.scratch)
+            + f(&self.divisor)
+            + size_of_val(self)
+    }
+}
+
+#[inline(always)]
+pub(crate) fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+#[inline(always)]
+pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+#[inline(always)]
+pub(crate) fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+#[inline(always)]
+pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+#[inline(always)]
+pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+#[inline(always)]
+pub(crate) fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}

@@ -1,0 +1,686 @@
+//! The time step n → n+1 as a fixed sequence of stages (mca-model.md "Step n → n+1"), each a
+//! parallel pass over automata or pairs:
+//!
+//! | stage | over | what |
+//! |---|---|---|
+//! | A `kick_drift` | automata | half kick v, ω; boundary velocities at t + Δt/2; drift x, θ |
+//! | B `distances` | pairs | r^(n+1), Δr (min(r, r_c) for broken pairs), contact/open state |
+//! | C `predict` | automata | predictor pass 1: Δσm_i = (G/R) Σ w Δr / (1 − D Σ w) |
+//! | D `trial` | pairs | predictor pass 2: trial σ_p with pass-1 Δσm, its mean-stress contributions |
+//! | E `correct` | automata | Δσm_i = σm_i(trial) − σm_i^n |
+//! | F `pairs` | pairs | normal law, open/contact, objective rotation of τ and μ, shear, moment, friction, F_p |
+//! | G `gather` | automata | F_i, M_i, σ_i, σm_i (fixed CSR order), work, final kick, boundary velocities at t + Δt |
+//! | H `fracture` | pairs | pair-averaged tensor, criterion, Bonded → Contact (effective next step) |
+//!
+//! With the lagged predictor, C–E are replaced by Δσm_i = σm_i^n − σm_i^(n−1).
+//!
+//! Determinism: every per-automaton sum runs over the automaton's own pair list in ascending
+//! order (a gather, no atomics), and the floating-point reductions (energies) are summed over
+//! fixed-size chunks in a fixed order, so the results are bit-identical for any thread count.
+//! The step allocates nothing: every scratch array lives in the state.
+//!
+//! Owns: the order of operations and the per-stage timers. Knows nothing about scenes,
+//! observers or outputs.
+
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::boundary::Prescribed;
+use crate::fracture::{Fracture, FractureCriterion};
+use crate::law::{CoulombContact, NormalLaw, RotationLaw, ShearLaw, rotate};
+use crate::material::Material;
+use crate::state::{Automata, PairState, Pairs, State, add, cross, dot, norm, scale, sub};
+
+/// Pairs per parallel work item.
+const PAIR_CHUNK: usize = 1024;
+/// Automata per parallel work item and per partial sum of the energies.
+pub(crate) const AUTOMATON_CHUNK: usize = 512;
+
+/// How the mean-stress increment Δσm of the current step is predicted (Open points 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Predictor {
+    /// Non-lagged two-pass predictor (the default): pass 1 estimates Δσm from this step's
+    /// distance increments, pass 2 evaluates trial pair stresses with it and takes their mean.
+    /// Energy-stable in undamped free vibration (docs/performance.md, "Stability").
+    #[default]
+    TwoPass,
+    /// S0's "previous time step" reading: Δσm^(n+1) = σm^n − σm^(n−1). Kept for comparison:
+    /// it pumps energy into undamped vibrations (measured; see docs/performance.md).
+    Lagged,
+}
+
+impl Predictor {
+    pub fn name(self) -> &'static str {
+        match self {
+            Predictor::TwoPass => "two-pass",
+            Predictor::Lagged => "lagged",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Predictor> {
+        [Predictor::TwoPass, Predictor::Lagged]
+            .into_iter()
+            .find(|p| p.name() == name)
+    }
+}
+
+/// Accumulated wall time per stage.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimers {
+    pub kick_drift: Duration,
+    pub distances: Duration,
+    pub predictor: Duration,
+    pub pairs: Duration,
+    pub gather: Duration,
+    pub fracture: Duration,
+    pub steps: u64,
+}
+
+impl StageTimers {
+    pub fn total(&self) -> Duration {
+        self.kick_drift + self.distances + self.predictor + self.pairs + self.gather + self.fracture
+    }
+
+    /// (stage name, seconds) in stage order.
+    pub fn breakdown(&self) -> [(&'static str, f64); 6] {
+        [
+            ("kick_drift", self.kick_drift.as_secs_f64()),
+            ("distances", self.distances.as_secs_f64()),
+            ("predictor", self.predictor.as_secs_f64()),
+            ("pairs", self.pairs.as_secs_f64()),
+            ("gather", self.gather.as_secs_f64()),
+            ("fracture", self.fracture.as_secs_f64()),
+        ]
+    }
+}
+
+/// Per-chunk partial results of the gather stage.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Partial {
+    pub kinetic: f64,
+    pub work: f64,
+    pub first_non_finite: u32,
+}
+
+/// The constants of a step, resolved once.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StepConstants {
+    pub dt: f64,
+    pub g_over_r: f64,
+    pub many_body: f64,
+    pub normal: NormalLaw,
+    pub shear: ShearLaw,
+    pub rotation: RotationLaw,
+    pub contact: CoulombContact,
+    pub predictor: Predictor,
+    pub fracture: Fracture,
+}
+
+impl StepConstants {
+    pub fn new(
+        material: &Material,
+        radius: f64,
+        dt: f64,
+        friction: f64,
+        predictor: Predictor,
+        fracture: Fracture,
+    ) -> Self {
+        StepConstants {
+            dt,
+            g_over_r: material.shear_modulus() / radius,
+            many_body: material.many_body_coefficient(),
+            normal: NormalLaw::new(material, radius),
+            shear: ShearLaw::new(material),
+            rotation: RotationLaw::new(material),
+            contact: CoulombContact { friction, radius },
+            predictor,
+            fracture: if material.strength_pa.is_finite() {
+                fracture
+            } else {
+                Fracture::None
+            },
+        }
+    }
+}
+
+/// What a step reports back.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct StepOutcome {
+    pub kinetic: f64,
+    pub work: f64,
+    pub newly_broken: usize,
+    pub non_finite: Option<u32>,
+}
+
+/// Runs one step on `state` (called inside the simulation's thread pool).
+pub(crate) fn step(
+    state: &mut State,
+    k: &StepConstants,
+    bc_half: &Prescribed,
+    bc_end: &Prescribed,
+    partials: &mut [Partial],
+    timers: &mut StageTimers,
+) -> StepOutcome {
+    let State {
+        automata,
+        pairs,
+        radius,
+        ..
+    } = state;
+    let radius = *radius;
+    let t0 = Instant::now();
+    kick_drift(automata, k.dt, bc_half);
+    let t1 = Instant::now();
+    distances(pairs, &automata.position);
+    let t2 = Instant::now();
+    match k.predictor {
+        Predictor::TwoPass => {
+            predict(automata, pairs, k, radius);
+            trial(automata, pairs, k, radius);
+            correct(automata, pairs);
+        }
+        Predictor::Lagged => {
+            let a = &mut *automata;
+            a.mean_stress_increment
+                .par_iter_mut()
+                .zip(a.mean_stress.par_iter().zip(a.mean_stress_prev.par_iter()))
+                .for_each(|(d, (m, mp))| *d = m - mp);
+        }
+    }
+    let t3 = Instant::now();
+    pair_update(automata, pairs, k, radius);
+    let t4 = Instant::now();
+    gather_kick(automata, pairs, k, radius, bc_end, partials);
+    let t5 = Instant::now();
+    let newly_broken = match k.fracture {
+        Fracture::None => 0,
+        Fracture::Mises(c) => fracture(automata, pairs, &c),
+        Fracture::DruckerPrager(c) => fracture(automata, pairs, &c),
+    };
+    let t6 = Instant::now();
+    timers.kick_drift += t1 - t0;
+    timers.distances += t2 - t1;
+    timers.predictor += t3 - t2;
+    timers.pairs += t4 - t3;
+    timers.gather += t5 - t4;
+    timers.fracture += t6 - t5;
+    timers.steps += 1;
+    let mut out = StepOutcome {
+        newly_broken,
+        ..StepOutcome::default()
+    };
+    for p in partials.iter() {
+        out.kinetic += p.kinetic;
+        out.work += p.work;
+        if p.first_non_finite != u32::MAX && out.non_finite.is_none() {
+            out.non_finite = Some(p.first_non_finite);
+        }
+    }
+    out
+}
+
+/// Stage A: v^(n+½) = v^n + Δt F^n/(2m), ω likewise; boundary velocities; x += Δt v, θ += Δt ω.
+fn kick_drift(a: &mut Automata, dt: f64, bc: &Prescribed) {
+    let Automata {
+        position,
+        velocity,
+        rotation,
+        angular_velocity,
+        force,
+        torque,
+        mass,
+        inertia,
+        group,
+        ..
+    } = a;
+    let (force, torque, mass, inertia, group) = (&*force, &*torque, &*mass, &*inertia, &*group);
+    let half = 0.5 * dt;
+    (
+        position.par_chunks_mut(AUTOMATON_CHUNK),
+        velocity.par_chunks_mut(AUTOMATON_CHUNK),
+        rotation.par_chunks_mut(AUTOMATON_CHUNK),
+        angular_velocity.par_chunks_mut(AUTOMATON_CHUNK),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (x, v, th, w))| {
+            let i0 = c * AUTOMATON_CHUNK;
+            for k in 0..x.len() {
+                let i = i0 + k;
+                let im = half / mass[i];
+                let ij = half / inertia[i];
+                let mut vi = add(v[k], scale(force[i], im));
+                bc.apply(group[i], &mut vi);
+                let wi = add(w[k], scale(torque[i], ij));
+                v[k] = vi;
+                w[k] = wi;
+                x[k] = add(x[k], scale(vi, dt));
+                th[k] = add(th[k], scale(wi, dt));
+            }
+        });
+}
+
+/// Stage B: distance increments and the open/contact state of broken pairs.
+fn distances(p: &mut Pairs, position: &[[f64; 3]]) {
+    let Pairs {
+        first,
+        second,
+        state,
+        distance,
+        contact_distance,
+        distance_increment,
+        ..
+    } = p;
+    let (first, second, distance, contact_distance) =
+        (&*first, &*second, &*distance, &*contact_distance);
+    (
+        state.par_chunks_mut(PAIR_CHUNK),
+        distance_increment.par_chunks_mut(PAIR_CHUNK),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (st, dr))| {
+            let p0 = c * PAIR_CHUNK;
+            for k in 0..st.len() {
+                let p = p0 + k;
+                let r = norm(sub(
+                    position[second[p] as usize],
+                    position[first[p] as usize],
+                ));
+                if st[k] == PairState::Bonded {
+                    dr[k] = r - distance[p];
+                } else {
+                    let rc = contact_distance[p];
+                    dr[k] = CoulombContact::effective_increment(distance[p], r, rc);
+                    st[k] = if r < rc {
+                        PairState::Contact
+                    } else {
+                        PairState::Open
+                    };
+                }
+            }
+        });
+}
+
+/// Stage C: predictor pass 1, Δσm_i = 2G Σ w Δr/(2R) / (1 − D Σ w) with w = R S_p / (3 V_i)
+/// over the pairs that interact (exact for a homogeneous strain of a full neighbourhood).
+fn predict(a: &mut Automata, p: &Pairs, k: &StepConstants, radius: f64) {
+    let Automata {
+        mean_stress_increment,
+        volume,
+        ..
+    } = a;
+    let volume = &*volume;
+    mean_stress_increment
+        .par_chunks_mut(AUTOMATON_CHUNK)
+        .enumerate()
+        .for_each(|(c, dsm)| {
+            let i0 = c * AUTOMATON_CHUNK;
+            for m in 0..dsm.len() {
+                let i = i0 + m;
+                let (mut s, mut omega) = (0.0, 0.0);
+                for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
+                    let q = q as usize;
+                    if p.state[q] != PairState::Open {
+                        s += p.area[q] * p.distance_increment[q];
+                        omega += p.area[q];
+                    }
+                }
+                let w = radius / (3.0 * volume[i]);
+                dsm[m] = k.g_over_r * w * s / (1.0 - k.many_body * w * omega);
+            }
+        });
+}
+
+/// Stage D: trial pair stresses with the pass-1 increments; stores q_ij S σ and q_ji S σ.
+fn trial(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
+    let Pairs {
+        first,
+        second,
+        state,
+        normal_stress,
+        strain_first,
+        strain_second,
+        area,
+        distance_increment,
+        scratch,
+        ..
+    } = p;
+    let dsm = &a.mean_stress_increment;
+    scratch
+        .par_chunks_mut(PAIR_CHUNK)
+        .enumerate()
+        .for_each(|(c, out)| {
+            let p0 = c * PAIR_CHUNK;
+            for m in 0..out.len() {
+                let q = p0 + m;
+                if state[q] == PairState::Open {
+                    out[m] = [0.0; 3];
+                    continue;
+                }
+                let (i, j) = (first[q] as usize, second[q] as usize);
+                let (de_ij, de_ji, dsig) =
+                    k.normal.increment(distance_increment[q], dsm[i], dsm[j]);
+                let mut s = normal_stress[q] + dsig;
+                if state[q] != PairState::Bonded {
+                    s = s.min(0.0);
+                }
+                let f = area[q] * s * radius;
+                out[m] = [
+                    f * (1.0 + strain_first[q] + de_ij),
+                    f * (1.0 + strain_second[q] + de_ji),
+                    0.0,
+                ];
+            }
+        });
+}
+
+/// Stage E: Δσm_i = (1/(3V_i)) Σ q S σ_trial − σm_i^n.
+fn correct(a: &mut Automata, p: &Pairs) {
+    let Automata {
+        mean_stress_increment,
+        mean_stress,
+        volume,
+        ..
+    } = a;
+    let (mean_stress, volume) = (&*mean_stress, &*volume);
+    mean_stress_increment
+        .par_chunks_mut(AUTOMATON_CHUNK)
+        .enumerate()
+        .for_each(|(c, dsm)| {
+            let i0 = c * AUTOMATON_CHUNK;
+            for m in 0..dsm.len() {
+                let i = i0 + m;
+                let mut s = 0.0;
+                for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
+                    let q = q as usize;
+                    s += if p.first[q] as usize == i {
+                        p.scratch[q][0]
+                    } else {
+                        p.scratch[q][1]
+                    };
+                }
+                dsm[m] = s / (3.0 * volume[i]) - mean_stress[i];
+            }
+        });
+}
+
+/// Stage F: the pair laws; leaves the pair force on `first` in `scratch`.
+fn pair_update(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
+    let Pairs {
+        first,
+        second,
+        state,
+        distance,
+        direction,
+        normal_stress,
+        strain_first,
+        strain_second,
+        shear_stress,
+        moment,
+        area,
+        contact_distance,
+        distance_increment,
+        scratch,
+        ..
+    } = p;
+    let (first, second, area, distance_increment) =
+        (&*first, &*second, &*area, &*distance_increment);
+    let (x, w, dsm) = (&a.position, &a.angular_velocity, &a.mean_stress_increment);
+    let dt = k.dt;
+    (
+        state.par_chunks_mut(PAIR_CHUNK),
+        distance.par_chunks_mut(PAIR_CHUNK),
+        direction.par_chunks_mut(PAIR_CHUNK),
+        normal_stress.par_chunks_mut(PAIR_CHUNK),
+        strain_first.par_chunks_mut(PAIR_CHUNK),
+        strain_second.par_chunks_mut(PAIR_CHUNK),
+        shear_stress.par_chunks_mut(PAIR_CHUNK),
+        moment.par_chunks_mut(PAIR_CHUNK),
+        contact_distance.par_chunks_mut(PAIR_CHUNK),
+        scratch.par_chunks_mut(PAIR_CHUNK),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (st, rr, nn, sig, eij, eji, tau, mu, rc, force))| {
+            let p0 = c * PAIR_CHUNK;
+            for m in 0..st.len() {
+                let q = p0 + m;
+                let (i, j) = (first[q] as usize, second[q] as usize);
+                let rv = sub(x[j], x[i]);
+                let r = norm(rv);
+                let n = scale(rv, 1.0 / r);
+                let n_old = nn[m];
+                let dphi = cross(n_old, n);
+                rr[m] = r;
+                nn[m] = n;
+                if st[m] == PairState::Open {
+                    sig[m] = 0.0;
+                    tau[m] = [0.0; 3];
+                    mu[m] = [0.0; 3];
+                    force[m] = [0.0; 3];
+                    continue;
+                }
+                // normal law (spec step 5)
+                let (de_ij, de_ji, dsig) =
+                    k.normal.increment(distance_increment[q], dsm[i], dsm[j]);
+                let s = sig[m] + dsig;
+                eij[m] += de_ij;
+                eji[m] += de_ji;
+                // a broken pair pulled into tension opens (spec step 6)
+                if st[m] == PairState::Contact && s > 0.0 {
+                    st[m] = PairState::Open;
+                    rc[m] = r;
+                    sig[m] = 0.0;
+                    tau[m] = [0.0; 3];
+                    mu[m] = [0.0; 3];
+                    force[m] = [0.0; 3];
+                    continue;
+                }
+                sig[m] = s;
+                // contact arms, rescaled so that q_ij + q_ji = r exactly (angular momentum)
+                let (qa, qb) = (1.0 + eij[m], 1.0 + eji[m]);
+                let f = r / (qa + qb);
+                let (q_ij, q_ji) = (qa * f, qb * f);
+                // objective rotation of the histories with the pair (spec step 7)
+                let dth_i = scale(w[i], dt);
+                let dth_j = scale(w[j], dt);
+                let spin = 0.5 * dot(add(dth_i, dth_j), n);
+                let psi = add(dphi, scale(n, spin));
+                let mut t = rotate(tau[m], psi);
+                t = sub(t, scale(n, dot(t, n)));
+                let mut u = rotate(mu[m], psi);
+                // increments (spec steps 8–9)
+                t = add(t, k.shear.increment(r, n_old, n, q_ij, q_ji, dth_i, dth_j));
+                u = add(u, k.rotation.increment(q_ij, q_ji, dth_i, dth_j));
+                if st[m] == PairState::Contact {
+                    (t, u) = k.contact.cap(s, t, u);
+                }
+                tau[m] = t;
+                mu[m] = u;
+                let sa = area[q];
+                force[m] = [
+                    sa * (s * n[0] + t[0]),
+                    sa * (s * n[1] + t[1]),
+                    sa * (s * n[2] + t[2]),
+                ];
+            }
+        });
+    let _ = radius;
+}
+
+/// Stage G: gathers F_i, M_i and σ_i over each automaton's pairs in ascending order, the work of
+/// the internal forces over the step, then the final kick and the boundary velocities.
+fn gather_kick(
+    a: &mut Automata,
+    p: &Pairs,
+    k: &StepConstants,
+    radius: f64,
+    bc: &Prescribed,
+    partials: &mut [Partial],
+) {
+    let Automata {
+        position,
+        velocity,
+        angular_velocity,
+        force,
+        torque,
+        mass,
+        inertia,
+        volume,
+        stress,
+        mean_stress,
+        mean_stress_prev,
+        group,
+        ..
+    } = a;
+    let (position, mass, inertia, volume, group) =
+        (&*position, &*mass, &*inertia, &*volume, &*group);
+    let half = 0.5 * k.dt;
+    (
+        force.par_chunks_mut(AUTOMATON_CHUNK),
+        torque.par_chunks_mut(AUTOMATON_CHUNK),
+        stress.par_chunks_mut(AUTOMATON_CHUNK),
+        mean_stress.par_chunks_mut(AUTOMATON_CHUNK),
+        mean_stress_prev.par_chunks_mut(AUTOMATON_CHUNK),
+        velocity.par_chunks_mut(AUTOMATON_CHUNK),
+        angular_velocity.par_chunks_mut(AUTOMATON_CHUNK),
+        partials.par_iter_mut(),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(c, (fo, to, sg, sm, smp, v, w, part))| {
+            let i0 = c * AUTOMATON_CHUNK;
+            let mut kinetic = 0.0;
+            let mut work = 0.0;
+            let mut bad = u32::MAX;
+            for m in 0..fo.len() {
+                let i = i0 + m;
+                let mut f = [0.0; 3];
+                let mut t = [0.0; 3];
+                let mut s9 = [0.0; 9];
+                for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
+                    let q = q as usize;
+                    let fp = p.scratch[q];
+                    let n = p.direction[q];
+                    let (qa, qb) = (1.0 + p.strain_first[q], 1.0 + p.strain_second[q]);
+                    let scale_q = p.distance[q] / (radius * (qa + qb));
+                    let sm_ = scale(p.moment[q], p.area[q]);
+                    let arm = if p.first[q] as usize == i {
+                        f = add(f, fp);
+                        t = add(t, sm_);
+                        radius * qa * scale_q
+                    } else {
+                        f = sub(f, fp);
+                        t = sub(t, sm_);
+                        radius * qb * scale_q
+                    };
+                    // torque of the contact force at the contact point: q n × F (both sides)
+                    t = add(t, scale(cross(n, fp), arm));
+                    // stress: q n ⊗ F (the same outer product for both sides)
+                    for al in 0..3 {
+                        let an = arm * n[al];
+                        for be in 0..3 {
+                            s9[3 * al + be] += an * fp[be];
+                        }
+                    }
+                }
+                let iv = 1.0 / volume[i];
+                let s6 = [
+                    s9[0] * iv,
+                    s9[4] * iv,
+                    s9[8] * iv,
+                    0.5 * (s9[5] + s9[7]) * iv,
+                    0.5 * (s9[2] + s9[6]) * iv,
+                    0.5 * (s9[1] + s9[3]) * iv,
+                ];
+                sg[m] = s6;
+                smp[m] = sm[m];
+                sm[m] = (s6[0] + s6[1] + s6[2]) / 3.0;
+                // work of the internal forces over the step (trapezoid): Δx = Δt v^(n+½)
+                work += half * (dot(v[m], add(fo[m], f)) + dot(w[m], add(to[m], t)));
+                fo[m] = f;
+                to[m] = t;
+                let mut vi = add(v[m], scale(f, half / mass[i]));
+                bc.apply(group[i], &mut vi);
+                let wi = add(w[m], scale(t, half / inertia[i]));
+                v[m] = vi;
+                w[m] = wi;
+                kinetic += 0.5 * (mass[i] * dot(vi, vi) + inertia[i] * dot(wi, wi));
+                let finite = f
+                    .iter()
+                    .chain(t.iter())
+                    .chain(vi.iter())
+                    .chain(wi.iter())
+                    .chain(position[i].iter())
+                    .all(|x| x.is_finite());
+                if !finite && bad == u32::MAX {
+                    bad = i as u32;
+                }
+            }
+            *part = Partial {
+                kinetic,
+                work,
+                first_non_finite: bad,
+            };
+        });
+}
+
+/// Stage H: breaks the bonded pairs whose pair-averaged tensor exceeds min(σc_i, σc_j).
+fn fracture<C: FractureCriterion>(a: &Automata, p: &mut Pairs, criterion: &C) -> usize {
+    let Pairs {
+        first,
+        second,
+        state,
+        distance,
+        strain_first,
+        strain_second,
+        contact_distance,
+        ..
+    } = p;
+    let (first, second, distance, strain_first, strain_second) = (
+        &*first,
+        &*second,
+        &*distance,
+        &*strain_first,
+        &*strain_second,
+    );
+    let (stress, strength) = (&a.stress, &a.strength);
+    (
+        state.par_chunks_mut(PAIR_CHUNK),
+        contact_distance.par_chunks_mut(PAIR_CHUNK),
+    )
+        .into_par_iter()
+        .enumerate()
+        .map(|(c, (st, rc))| {
+            let p0 = c * PAIR_CHUNK;
+            let mut broken = 0usize;
+            for m in 0..st.len() {
+                if st[m] != PairState::Bonded {
+                    continue;
+                }
+                let q = p0 + m;
+                let (i, j) = (first[q] as usize, second[q] as usize);
+                let (qa, qb) = (1.0 + strain_first[q], 1.0 + strain_second[q]);
+                let (wi, wj) = (qa / (qa + qb), qb / (qa + qb));
+                let _ = distance;
+                let (si, sj) = (&stress[i], &stress[j]);
+                let s = [
+                    wi * si[0] + wj * sj[0],
+                    wi * si[1] + wj * sj[1],
+                    wi * si[2] + wj * sj[2],
+                    wi * si[3] + wj * sj[3],
+                    wi * si[4] + wj * sj[4],
+                    wi * si[5] + wj * sj[5],
+                ];
+                if criterion.equivalent_stress(&s) > strength[i].min(strength[j]) {
+                    st[m] = PairState::Contact;
+                    rc[m] = f64::INFINITY;
+                    broken += 1;
+                }
+            }
+            broken
+        })
+        .sum()
+}

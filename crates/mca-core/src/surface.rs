@@ -1,0 +1,150 @@
+//! Free-surface rules: how an automaton with missing neighbours (lateral faces, pore walls)
+//! homogenises its stress, and which contact area its pairs carry (mca-model.md "Open points" 1,
+//! shared surface-study.md, docs/model.md "Free surfaces").
+//!
+//! Every rule is a per-automaton divisor c_i (the automaton's stress is
+//! σ_i = (1/V_i) Σ_j q_ij n_ij ⊗ F_ij with V_i = V_0 · c_i / c_bulk, c_bulk = N_c/3 = 4 for fcc) plus a per-pair area factor
+//! a_p (S_p = a_p · S_0). Both are scalars fixed by the initial geometry, which keeps the
+//! normal stiffness symmetric and the undamped dynamics conservative (surface-study.md,
+//! finding 5): pair-dependent mean-stress weights are not offered for that reason.
+//!
+//! Owns: the detection of free cube directions and the four rules. Knows nothing about time
+//! stepping or loading; the loading layers are passed in as a mask and always stay plain.
+
+/// Which free-surface rule the engine uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SurfaceRule {
+    /// Missing neighbours contribute nothing, V_i = V_0 (the reference code's equilibrium).
+    Plain,
+    /// surface-study.md rule (c): c_i = 3 on a (100) face, 2 on an edge, 4 elsewhere.
+    Divisor,
+    /// V_i = the volume of the existing pyramids only: c_i = n_i / 3 for every automaton.
+    PyramidVolume,
+    /// The default: pairs lying in a free face carry the load share of the missing bonds
+    /// (a_p = 3/2 per free face the pair lies in), and c_i is the divisor of the rule
+    /// (c) computed with those areas (4 on a face, 3 on an edge). Exact for the homogeneous
+    /// plane-stress state of a (100) face; see docs/model.md.
+    FaceArea,
+}
+
+impl SurfaceRule {
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            SurfaceRule::Plain => "plain",
+            SurfaceRule::Divisor => "divisor",
+            SurfaceRule::PyramidVolume => "pyramid-volume",
+            SurfaceRule::FaceArea => "face-area",
+        }
+    }
+
+    /// Parses a name of [`SurfaceRule::name`].
+    pub fn from_name(name: &str) -> Option<SurfaceRule> {
+        [
+            SurfaceRule::Plain,
+            SurfaceRule::Divisor,
+            SurfaceRule::PyramidVolume,
+            SurfaceRule::FaceArea,
+        ]
+        .into_iter()
+        .find(|r| r.name() == name)
+    }
+}
+
+/// The load share a pair in a free (100) face of fcc takes over from the missing bonds: across a
+/// lattice plane normal to the face, a face site keeps its 2 in-face bonds and loses 1 of its 2
+/// outward-leaning ones, so each in-face bond carries 1 + 1/2. (Simple cubic loses no bond across
+/// such planes: its factor is 1.)
+pub fn face_area_factor(packing: mca_lattice::Packing) -> f64 {
+    match packing {
+        mca_lattice::Packing::Fcc => 1.5,
+        mca_lattice::Packing::SimpleCubic => 1.0,
+    }
+}
+
+/// A direction counts as "having a neighbour" when n·e exceeds this (fcc/sc neighbours have
+/// n·e ∈ {0, ±1/√2, ±1}; the margin only absorbs round-off).
+const DIRECTION_TOLERANCE: f64 = 0.1;
+
+/// Divisors c_i (per automaton) and area factors a_p (per pair) of `rule`.
+///
+/// `directions[p]` is the initial unit vector from `first[p]` to `second[p]`; `plain[a]` marks
+/// automata that keep c = 4 whatever the rule (the kinematically loaded end layers).
+pub fn divisors_and_areas(
+    rule: SurfaceRule,
+    n_automata: usize,
+    first: &[u32],
+    second: &[u32],
+    directions: &[[f64; 3]],
+    plain: &[bool],
+    packing: mca_lattice::Packing,
+) -> (Vec<f64>, Vec<f64>) {
+    let bulk_c = packing.coordination() as f64 / 3.0;
+    let mut c = vec![bulk_c; n_automata];
+    let mut area = vec![1.0; first.len()];
+    if rule == SurfaceRule::Plain {
+        return (c, area);
+    }
+    if rule == SurfaceRule::PyramidVolume {
+        let mut count = vec![0usize; n_automata];
+        for p in 0..first.len() {
+            count[first[p] as usize] += 1;
+            count[second[p] as usize] += 1;
+        }
+        for a in 0..n_automata {
+            if !plain[a] && count[a] > 0 {
+                c[a] = count[a] as f64 / 3.0;
+            }
+        }
+        return (c, area);
+    }
+    // has[a][k]: automaton a has a neighbour along cube direction k = (axis, sign)
+    let mut has = vec![[false; 6]; n_automata];
+    for p in 0..first.len() {
+        let n = directions[p];
+        for axis in 0..3 {
+            if n[axis] > DIRECTION_TOLERANCE {
+                has[first[p] as usize][2 * axis] = true;
+                has[second[p] as usize][2 * axis + 1] = true;
+            } else if n[axis] < -DIRECTION_TOLERANCE {
+                has[first[p] as usize][2 * axis + 1] = true;
+                has[second[p] as usize][2 * axis] = true;
+            }
+        }
+    }
+    let free = |a: usize, k: usize| !plain[a] && !has[a][k];
+    if rule == SurfaceRule::FaceArea {
+        for p in 0..first.len() {
+            let (i, j) = (first[p] as usize, second[p] as usize);
+            for k in 0..6 {
+                if free(i, k) && free(j, k) && directions[p][k / 2].abs() < DIRECTION_TOLERANCE {
+                    area[p] *= face_area_factor(packing);
+                }
+            }
+        }
+    }
+    // c_i = (1/|kept|) Σ_kept axes Σ_j a_ij (n_ij·e)², over the axes without a free side
+    let mut m = vec![[0.0f64; 3]; n_automata];
+    for p in 0..first.len() {
+        for axis in 0..3 {
+            let w = area[p] * directions[p][axis] * directions[p][axis];
+            m[first[p] as usize][axis] += w;
+            m[second[p] as usize][axis] += w;
+        }
+    }
+    for a in 0..n_automata {
+        let free_axes: Vec<usize> = (0..3)
+            .filter(|&ax| free(a, 2 * ax) || free(a, 2 * ax + 1))
+            .collect();
+        if free_axes.is_empty() || free_axes.len() == 3 {
+            continue;
+        }
+        let kept: Vec<usize> = (0..3).filter(|ax| !free_axes.contains(ax)).collect();
+        let ci = kept.iter().map(|&ax| m[a][ax]).sum::<f64>() / kept.len() as f64;
+        // a degenerate wall site without a load path on its kept axes falls back to plain
+        if ci >= 1.0 {
+            c[a] = ci;
+        }
+    }
+    (c, area)
+}

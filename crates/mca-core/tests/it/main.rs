@@ -1,0 +1,10 @@
+//! mca-core's integration tests (one binary): closed forms, conservation laws, objectivity,
+//! dense elasticity, properties, determinism and the compression scene.
+
+mod compression;
+mod conservation;
+mod determinism;
+mod elasticity;
+mod helpers;
+mod properties;
+mod two_automata;
