@@ -11,10 +11,16 @@
 //! Must not know about: automata, samples, files or the command line; it depends on no
 //! other mca crate.
 
+pub mod change_point;
 pub mod curve;
 pub mod error;
+pub mod laws;
 pub mod lm;
+pub mod user;
 
+pub use change_point::{ChangePointReport, ProfilePoint, fit_change_point};
 pub use curve::{FitOptions, FitReport, Model, covariance, fit_curve};
 pub use error::FitError;
+pub use laws::{Law, LawKind};
 pub use lm::{Difference, LmOptions, LmSolution, Residuals, StopReason, levenberg_marquardt};
+pub use user::ExprModel;
