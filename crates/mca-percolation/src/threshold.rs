@@ -4,8 +4,8 @@
 //! wrapping probability `R_L(p)` by binomial convolution (NZ 2001, Eq. (2)), the
 //! estimators of `p_c` built on it, and jackknife standard errors.
 //!
-//! Must not know about: the command line, output formats, timing or thread-pool sizes
-//! (the caller installs a rayon pool if it wants a given number of threads).
+//! Must not know about: the command line, output formats or timing. Parallelism is an
+//! explicit argument ([`Par`]).
 //!
 //! # Method
 //! A trial occupies the `N` sites of an `L`-periodic lattice in a random order and
@@ -76,14 +76,16 @@ pub enum Method {
     MeanFirstWrap,
 }
 
-/// Serial or rayon-parallel trials (the result is the same either way).
+/// Serial or rayon-parallel trials (the result is bitwise the same either way).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Par {
-    /// One thread.
+    /// One thread, no pool.
     Seq,
-    /// The current rayon pool.
+    /// The current rayon pool (the global one unless the caller installed another).
     #[default]
     Rayon,
+    /// A private rayon pool of this many threads (`>= 1`), built for the call.
+    Threads(usize),
 }
 
 /// Inputs of [`estimate_threshold`].
@@ -142,6 +144,9 @@ pub enum ThresholdError {
     /// A level must be strictly between 0 and 1.
     #[error("level {level} must be strictly between 0 and 1")]
     BadLevel { level: f64 },
+    /// A private thread pool could not be built.
+    #[error("cannot start {threads} worker threads: {reason}")]
+    ThreadPool { threads: usize, reason: String },
     /// The two curves did not cross inside the critical window (too few trials).
     #[error(
         "the wrapping curves of sizes {small} and {size} do not cross near p_c; use more trials"
@@ -162,6 +167,8 @@ pub struct ThresholdEstimate {
     pub mean_first_wrap: f64,
     /// `R_L(pc)`: the wrapping probability at the estimate.
     pub wrap_at_pc: f64,
+    /// Worker threads the trials ran on.
+    pub threads: usize,
     /// The configuration that produced it.
     pub config: ThresholdConfig,
 }
@@ -312,6 +319,18 @@ pub fn sample_first_wraps(
             .into_par_iter()
             .map_init(|| Scratch::new(n), one)
             .collect(),
+        Par::Threads(threads) => {
+            match rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.max(1))
+                .build()
+            {
+                Ok(pool) => {
+                    pool.install(|| sample_first_wraps(lattice, trials, seed, tag, Par::Rayon))
+                }
+                // no pool: the same numbers on one thread
+                Err(_) => sample_first_wraps(lattice, trials, seed, tag, Par::Seq),
+            }
+        }
     }
 }
 
@@ -324,6 +343,26 @@ pub fn sample_first_wraps(
 /// assert!((est.pc - 0.5927).abs() < 0.03);
 /// ```
 pub fn estimate_threshold(config: &ThresholdConfig) -> Result<ThresholdEstimate, ThresholdError> {
+    match config.par {
+        Par::Threads(threads) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.max(1))
+                .build()
+                .map_err(|e| ThresholdError::ThreadPool {
+                    threads,
+                    reason: e.to_string(),
+                })?;
+            let mut inner = config.clone();
+            inner.par = Par::Rayon;
+            let mut est = pool.install(|| estimate_in_current_pool(&inner))?;
+            est.config = config.clone();
+            Ok(est)
+        }
+        _ => estimate_in_current_pool(config),
+    }
+}
+
+fn estimate_in_current_pool(config: &ThresholdConfig) -> Result<ThresholdEstimate, ThresholdError> {
     let c = config;
     if c.trials < 2 {
         return Err(ThresholdError::TooFewTrials { trials: c.trials });
@@ -395,6 +434,11 @@ pub fn estimate_threshold(config: &ThresholdConfig) -> Result<ThresholdEstimate,
         n_sites: n,
         mean_first_wrap,
         wrap_at_pc: big.all.at(pc),
+        threads: if c.par == Par::Seq {
+            1
+        } else {
+            rayon::current_num_threads()
+        },
         config: c.clone(),
     })
 }
@@ -544,5 +588,9 @@ mod tests {
         let b = estimate_threshold(&c).unwrap();
         assert_eq!(a.pc.to_bits(), b.pc.to_bits());
         assert_eq!(a.pc_stderr.to_bits(), b.pc_stderr.to_bits());
+        c.par = Par::Threads(3);
+        let d = estimate_threshold(&c).unwrap();
+        assert_eq!(d.threads, 3);
+        assert_eq!(a.pc.to_bits(), d.pc.to_bits());
     }
 }
