@@ -79,43 +79,7 @@ impl Scratch {
         }
         (r, total)
     }
-}
 
-fn add(a: &mut [i32; 3], b: [i32; 3]) {
-    for k in 0..3 {
-        a[k] += b[k];
-    }
-}
-
-fn sub(a: &mut [i32; 3], b: [i32; 3]) {
-    for k in 0..3 {
-        a[k] -= b[k];
-    }
-}
-
-/// The random stream of trial `stream` under `seed`: ChaCha8 keyed by the seed with the
-/// stream number as ChaCha's stream id, so each trial's numbers are fixed by
-/// `(seed, stream)` alone, whatever thread runs it.
-pub fn trial_rng(seed: u64, stream: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream);
-    rng
-}
-
-/// Uniform integer in `0..n` (`n >= 1`) by Lemire's multiply-and-reject, written out so
-/// the sequence depends only on the ChaCha output (portable, independent of `usize`).
-fn below(rng: &mut ChaCha8Rng, n: u32) -> u32 {
-    let mut m = u64::from(rng.next_u32()) * u64::from(n);
-    if (m as u32) < n {
-        let threshold = n.wrapping_neg() % n;
-        while (m as u32) < threshold {
-            m = u64::from(rng.next_u32()) * u64::from(n);
-        }
-    }
-    (m >> 32) as u32
-}
-
-impl Scratch {
     /// Empty every site.
     pub fn reset(&mut self) {
         self.parent.fill(EMPTY);
@@ -124,6 +88,10 @@ impl Scratch {
     /// Occupy `site` and join it to its occupied neighbours. Returns the bit mask of
     /// axes (bit 0 = x, 1 = y, 2 = z) along which a loop closed by this site winds
     /// around the torus; 0 when no new bond closed a winding loop.
+    ///
+    /// # Panics
+    /// When `site` is out of range or the scratch was built for another site count
+    /// (index out of bounds); [`run_trial`] checks both.
     pub fn occupy(&mut self, lattice: &Lattice, site: u32) -> u8 {
         let s = site as usize;
         self.parent[s] = site;
@@ -163,12 +131,49 @@ impl Scratch {
     }
 }
 
+fn add(a: &mut [i32; 3], b: [i32; 3]) {
+    for k in 0..3 {
+        a[k] += b[k];
+    }
+}
+
+fn sub(a: &mut [i32; 3], b: [i32; 3]) {
+    for k in 0..3 {
+        a[k] -= b[k];
+    }
+}
+
+/// The random stream of trial `stream` under `seed`: ChaCha8 keyed by the seed with the
+/// stream number as ChaCha's stream id, so each trial's numbers are fixed by
+/// `(seed, stream)` alone, whatever thread runs it.
+pub fn trial_rng(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    rng
+}
+
+/// Uniform integer in `0..n` (`n >= 1`) by Lemire's multiply-and-reject, written out so
+/// the sequence depends only on the ChaCha output (portable, independent of `usize`).
+fn below(rng: &mut ChaCha8Rng, n: u32) -> u32 {
+    let mut m = u64::from(rng.next_u32()) * u64::from(n);
+    if (m as u32) < n {
+        let threshold = n.wrapping_neg() % n;
+        while (m as u32) < threshold {
+            m = u64::from(rng.next_u32()) * u64::from(n);
+        }
+    }
+    (m >> 32) as u32
+}
+
 /// Run one trial on `lattice` with random stream `rng`, stopping as soon as all three
 /// wrapping events of [`FirstWrap`] have happened (a full lattice always wraps, so
 /// every field ends up in `1..=n_sites`).
 pub fn run_trial(lattice: &Lattice, rng: &mut ChaCha8Rng, s: &mut Scratch) -> FirstWrap {
     let n = lattice.n_sites();
-    debug_assert_eq!(s.parent.len(), n);
+    if s.parent.len() != n {
+        // scratch from another lattice: start afresh rather than index out of bounds
+        *s = Scratch::new(n);
+    }
     s.reset();
     for (i, o) in s.order.iter_mut().enumerate() {
         *o = i as u32;

@@ -60,6 +60,13 @@ impl Criterion {
 }
 
 /// How `p_c` is read off the wrapping data.
+///
+/// [`Method::Crossing`] is the default because its finite-size bias is the smallest
+/// measured (see the crate docs' table) and it needs no universal constant;
+/// [`Method::Level`] is the NZ 2001 choice when the universal wrapping probability of
+/// the torus shape is known exactly (2D square torus: 0.690473725 for
+/// [`Criterion::Any`], 0.521058290 for [`Criterion::X`]); [`Method::MeanFirstWrap`] is
+/// cheap and good in 3D, biased in 2D.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Method {
     /// `p` where `R_L(p) = R_small(p)`, with a second set of trials at size `small`.

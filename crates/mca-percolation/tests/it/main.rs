@@ -10,7 +10,8 @@
 use std::collections::{BTreeMap, VecDeque};
 
 use mca_percolation::{
-    Clusters, Lattice, LatticeKind, NO_CLUSTER, Par, ThresholdConfig, classify, estimate_threshold,
+    Clusters, Lattice, LatticeKind, NO_CLUSTER, Par, ThresholdConfig, WrapCurve, classify,
+    estimate_threshold, sample_first_wraps,
 };
 use petgraph::graph::UnGraph;
 use proptest::prelude::*;
@@ -265,4 +266,26 @@ fn square_threshold_lands_near_published_value() {
         est.pc,
         est.pc_stderr
     );
+}
+
+/// Guards the wrapping detection itself: on an L x L square torus at p_c the
+/// probabilities that a cluster wraps in either direction, along x, and along both axes
+/// tend to the exact universal values 0.690473725, 0.521058290 and 0.351642855 (Pinson,
+/// J. Stat. Phys. 75, 1167 (1994); NZ 2001, Sec. IV). With 3000 trials the binomial
+/// noise is about 0.009; finite-size shifts at L = 32 are below 0.005.
+#[test]
+fn square_torus_wrapping_probabilities_match_universal_values() {
+    let lat = Lattice::new(LatticeKind::Square, 32).unwrap();
+    let wraps = sample_first_wraps(&lat, 3000, 11, 0, Par::Rayon);
+    let pc = LatticeKind::Square.published_pc();
+    let at_pc = |pick: fn(&mca_percolation::FirstWrap) -> u32| {
+        let first: Vec<u32> = wraps.iter().map(pick).collect();
+        WrapCurve::new(lat.n_sites(), &first).at(pc)
+    };
+    let any = at_pc(|w| w.any);
+    let x = at_pc(|w| w.x);
+    let all = at_pc(|w| w.all);
+    assert!((any - 0.690_473_725).abs() < 0.035, "R_any(pc) = {any}");
+    assert!((x - 0.521_058_290).abs() < 0.035, "R_x(pc) = {x}");
+    assert!((all - 0.351_642_855).abs() < 0.035, "R_all(pc) = {all}");
 }
