@@ -17,8 +17,8 @@ pub enum CoreError {
     },
     /// The requested time step exceeds the measured stability limit.
     #[error(
-        "engine.dt_s = {dt_s:e} is above the stable limit {limit_s:e} s ({max_factor} R/c_p, \
-         measured in free vibration; see docs/performance.md): lower it or set engine.dt_factor"
+        "engine.dt_s = {dt_s:e} is above the stable limit {limit_s:e} s ({max_factor:.3} R/c_p = 0.6 R/c_s, \
+         measured in free vibration; see docs/performance.md): lower engine.dt_factor or engine.dt_s"
     )]
     TimeStepTooLarge {
         dt_s: f64,

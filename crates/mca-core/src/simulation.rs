@@ -20,8 +20,8 @@ use crate::timestep;
 /// Numerical knobs of the engine. Every field has a documented default ([`EngineParams::default`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineParams {
-    /// dt = dt_factor · R / c_p. Default [`timestep::DEFAULT_DT_FACTOR`] (0.5); at most
-    /// [`timestep::MAX_DT_FACTOR`] (1.0).
+    /// dt = dt_factor · R / c_p. Default [`timestep::DEFAULT_DT_FACTOR`] (0.5); dt may not exceed
+    /// [`timestep::stable_limit`] (0.6 R/c_s = 1.12 R/c_p at ν = 0.3).
     pub dt_factor: f64,
     /// An explicit time step in s; overrides `dt_factor` and is checked against the same limit.
     pub dt_s: Option<f64>,

@@ -80,7 +80,8 @@ pub struct Pairs {
     pub area: Vec<f64>,
     /// Contact distance r_c of a broken pair: open while r ≥ r_c (∞ while bonded).
     pub contact_distance: Vec<f64>,
-    /// Scratch: the normal distance increment of the step in progress.
+    /// Scratch: the normal distance increment of the step in progress (stages B–F), then the
+    /// contact arm q_ij (stages F–H).
     pub(crate) distance_increment: Vec<f64>,
     /// Scratch: trial mean-stress contributions (passes 1–2), then the pair force F_p on `first`.
     pub(crate) scratch: Vec<[f64; 3]>,

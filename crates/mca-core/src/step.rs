@@ -45,6 +45,10 @@ pub enum Predictor {
     /// Energy-stable in undamped free vibration (docs/performance.md, "Stability").
     #[default]
     TwoPass,
+    /// Pass 1 followed by three fixed-point corrections (pass 2 repeated): converges towards
+    /// the consistent mean stress (contraction ≈ D per pass); for strongly coupled materials
+    /// (ν ≳ 0.4, D → 1) where two passes leave a non-conservative residual.
+    FourPass,
     /// S0's "previous time step" reading: Δσm^(n+1) = σm^n − σm^(n−1). Kept for comparison:
     /// it pumps energy into undamped vibrations (measured; see docs/performance.md).
     Lagged,
@@ -54,12 +58,13 @@ impl Predictor {
     pub fn name(self) -> &'static str {
         match self {
             Predictor::TwoPass => "two-pass",
+            Predictor::FourPass => "four-pass",
             Predictor::Lagged => "lagged",
         }
     }
 
     pub fn from_name(name: &str) -> Option<Predictor> {
-        [Predictor::TwoPass, Predictor::Lagged]
+        [Predictor::TwoPass, Predictor::FourPass, Predictor::Lagged]
             .into_iter()
             .find(|p| p.name() == name)
     }
@@ -175,10 +180,17 @@ pub(crate) fn step(
     distances(pairs, &automata.position);
     let t2 = Instant::now();
     match k.predictor {
-        Predictor::TwoPass => {
+        Predictor::TwoPass | Predictor::FourPass => {
             predict(automata, pairs, k, radius);
-            trial(automata, pairs, k, radius);
-            correct(automata, pairs);
+            let corrections = if k.predictor == Predictor::FourPass {
+                3
+            } else {
+                1
+            };
+            for _ in 0..corrections {
+                trial(automata, pairs, k, radius);
+                correct(automata, pairs);
+            }
         }
         Predictor::Lagged => {
             let a = &mut *automata;
@@ -191,7 +203,7 @@ pub(crate) fn step(
     let t3 = Instant::now();
     pair_update(automata, pairs, k, radius);
     let t4 = Instant::now();
-    gather_kick(automata, pairs, k, radius, bc_end, partials);
+    gather_kick(automata, pairs, k, bc_end, partials);
     let t5 = Instant::now();
     let newly_broken = match k.fracture {
         Fracture::None => 0,
@@ -425,8 +437,7 @@ fn pair_update(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
         scratch,
         ..
     } = p;
-    let (first, second, area, distance_increment) =
-        (&*first, &*second, &*area, &*distance_increment);
+    let (first, second, area) = (&*first, &*second, &*area);
     let (x, w, dsm) = (&a.position, &a.angular_velocity, &a.mean_stress_increment);
     let dt = k.dt;
     (
@@ -440,73 +451,84 @@ fn pair_update(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
         moment.par_chunks_mut(PAIR_CHUNK),
         contact_distance.par_chunks_mut(PAIR_CHUNK),
         scratch.par_chunks_mut(PAIR_CHUNK),
+        distance_increment.par_chunks_mut(PAIR_CHUNK),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (st, rr, nn, sig, eij, eji, tau, mu, rc, force))| {
-            let p0 = c * PAIR_CHUNK;
-            for m in 0..st.len() {
-                let q = p0 + m;
-                let (i, j) = (first[q] as usize, second[q] as usize);
-                let rv = sub(x[j], x[i]);
-                let r = norm(rv);
-                let n = scale(rv, 1.0 / r);
-                let n_old = nn[m];
-                let dphi = cross(n_old, n);
-                rr[m] = r;
-                nn[m] = n;
-                if st[m] == PairState::Open {
-                    sig[m] = 0.0;
-                    tau[m] = [0.0; 3];
-                    mu[m] = [0.0; 3];
-                    force[m] = [0.0; 3];
-                    continue;
+        .for_each(
+            |(c, (st, rr, nn, sig, eij, eji, tau, mu, rc, force, dr_arm))| {
+                let p0 = c * PAIR_CHUNK;
+                for m in 0..st.len() {
+                    let q = p0 + m;
+                    let (i, j) = (first[q] as usize, second[q] as usize);
+                    let rv = sub(x[j], x[i]);
+                    let r = norm(rv);
+                    let inv_r = 1.0 / r;
+                    let n = scale(rv, inv_r);
+                    let dr = dr_arm[m];
+                    // from here on the slot holds the contact arm q_ij for the gather
+                    dr_arm[m] = 0.5 * r;
+                    let n_old = nn[m];
+                    let dphi = cross(n_old, n);
+                    rr[m] = r;
+                    nn[m] = n;
+                    if st[m] == PairState::Open {
+                        sig[m] = 0.0;
+                        tau[m] = [0.0; 3];
+                        mu[m] = [0.0; 3];
+                        force[m] = [0.0; 3];
+                        continue;
+                    }
+                    // normal law (spec step 5)
+                    let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm[i], dsm[j]);
+                    let s = sig[m] + dsig;
+                    eij[m] += de_ij;
+                    eji[m] += de_ji;
+                    // a broken pair pulled into tension opens (spec step 6)
+                    if st[m] == PairState::Contact && s > 0.0 {
+                        st[m] = PairState::Open;
+                        rc[m] = r;
+                        sig[m] = 0.0;
+                        tau[m] = [0.0; 3];
+                        mu[m] = [0.0; 3];
+                        force[m] = [0.0; 3];
+                        continue;
+                    }
+                    sig[m] = s;
+                    // contact arms, rescaled so that q_ij + q_ji = r exactly (angular momentum)
+                    let (qa, qb) = (1.0 + eij[m], 1.0 + eji[m]);
+                    let f = r / (qa + qb);
+                    let (q_ij, q_ji) = (qa * f, qb * f);
+                    dr_arm[m] = q_ij;
+                    // objective rotation of the histories with the pair (spec step 7)
+                    let dth_i = scale(w[i], dt);
+                    let dth_j = scale(w[j], dt);
+                    let spin = 0.5 * dot(add(dth_i, dth_j), n);
+                    let psi = add(dphi, scale(n, spin));
+                    let mut t = rotate(tau[m], psi);
+                    t = sub(t, scale(n, dot(t, n)));
+                    let mut u = rotate(mu[m], psi);
+                    // increments (spec steps 8–9)
+                    t = add(
+                        t,
+                        k.shear
+                            .increment(r, inv_r, n_old, n, q_ij, q_ji, dth_i, dth_j),
+                    );
+                    u = add(u, k.rotation.increment(q_ij, q_ji, dth_i, dth_j));
+                    if st[m] == PairState::Contact {
+                        (t, u) = k.contact.cap(s, t, u);
+                    }
+                    tau[m] = t;
+                    mu[m] = u;
+                    let sa = area[q];
+                    force[m] = [
+                        sa * (s * n[0] + t[0]),
+                        sa * (s * n[1] + t[1]),
+                        sa * (s * n[2] + t[2]),
+                    ];
                 }
-                // normal law (spec step 5)
-                let (de_ij, de_ji, dsig) =
-                    k.normal.increment(distance_increment[q], dsm[i], dsm[j]);
-                let s = sig[m] + dsig;
-                eij[m] += de_ij;
-                eji[m] += de_ji;
-                // a broken pair pulled into tension opens (spec step 6)
-                if st[m] == PairState::Contact && s > 0.0 {
-                    st[m] = PairState::Open;
-                    rc[m] = r;
-                    sig[m] = 0.0;
-                    tau[m] = [0.0; 3];
-                    mu[m] = [0.0; 3];
-                    force[m] = [0.0; 3];
-                    continue;
-                }
-                sig[m] = s;
-                // contact arms, rescaled so that q_ij + q_ji = r exactly (angular momentum)
-                let (qa, qb) = (1.0 + eij[m], 1.0 + eji[m]);
-                let f = r / (qa + qb);
-                let (q_ij, q_ji) = (qa * f, qb * f);
-                // objective rotation of the histories with the pair (spec step 7)
-                let dth_i = scale(w[i], dt);
-                let dth_j = scale(w[j], dt);
-                let spin = 0.5 * dot(add(dth_i, dth_j), n);
-                let psi = add(dphi, scale(n, spin));
-                let mut t = rotate(tau[m], psi);
-                t = sub(t, scale(n, dot(t, n)));
-                let mut u = rotate(mu[m], psi);
-                // increments (spec steps 8–9)
-                t = add(t, k.shear.increment(r, n_old, n, q_ij, q_ji, dth_i, dth_j));
-                u = add(u, k.rotation.increment(q_ij, q_ji, dth_i, dth_j));
-                if st[m] == PairState::Contact {
-                    (t, u) = k.contact.cap(s, t, u);
-                }
-                tau[m] = t;
-                mu[m] = u;
-                let sa = area[q];
-                force[m] = [
-                    sa * (s * n[0] + t[0]),
-                    sa * (s * n[1] + t[1]),
-                    sa * (s * n[2] + t[2]),
-                ];
-            }
-        });
+            },
+        );
     let _ = radius;
 }
 
@@ -516,7 +538,6 @@ fn gather_kick(
     a: &mut Automata,
     p: &Pairs,
     k: &StepConstants,
-    radius: f64,
     bc: &Prescribed,
     partials: &mut [Partial],
 ) {
@@ -564,17 +585,17 @@ fn gather_kick(
                     let q = q as usize;
                     let fp = p.scratch[q];
                     let n = p.direction[q];
-                    let (qa, qb) = (1.0 + p.strain_first[q], 1.0 + p.strain_second[q]);
-                    let scale_q = p.distance[q] / (radius * (qa + qb));
+                    // the contact arm q_ij left by the pair stage; q_ji = r − q_ij
+                    let q_ij = p.distance_increment[q];
                     let sm_ = scale(p.moment[q], p.area[q]);
                     let arm = if p.first[q] as usize == i {
                         f = add(f, fp);
                         t = add(t, sm_);
-                        radius * qa * scale_q
+                        q_ij
                     } else {
                         f = sub(f, fp);
                         t = sub(t, sm_);
-                        radius * qb * scale_q
+                        p.distance[q] - q_ij
                     };
                     // torque of the contact force at the contact point: q n × F (both sides)
                     t = add(t, scale(cross(n, fp), arm));
@@ -634,18 +655,11 @@ fn fracture<C: FractureCriterion>(a: &Automata, p: &mut Pairs, criterion: &C) ->
         second,
         state,
         distance,
-        strain_first,
-        strain_second,
         contact_distance,
+        distance_increment,
         ..
     } = p;
-    let (first, second, distance, strain_first, strain_second) = (
-        &*first,
-        &*second,
-        &*distance,
-        &*strain_first,
-        &*strain_second,
-    );
+    let (first, second, distance, arm) = (&*first, &*second, &*distance, &*distance_increment);
     let (stress, strength) = (&a.stress, &a.strength);
     (
         state.par_chunks_mut(PAIR_CHUNK),
@@ -662,9 +676,9 @@ fn fracture<C: FractureCriterion>(a: &Automata, p: &mut Pairs, criterion: &C) ->
                 }
                 let q = p0 + m;
                 let (i, j) = (first[q] as usize, second[q] as usize);
-                let (qa, qb) = (1.0 + strain_first[q], 1.0 + strain_second[q]);
-                let (wi, wj) = (qa / (qa + qb), qb / (qa + qb));
-                let _ = distance;
+                // pair average weighted by the contact arms (q_ij + q_ji = r), as left by the gather
+                let wi = arm[q] / distance[q];
+                let wj = 1.0 - wi;
                 let (si, sj) = (&stress[i], &stress[j]);
                 let s = [
                     wi * si[0] + wj * sj[0],

@@ -2,24 +2,33 @@
 //!
 //! Owns: the default factor, the stable limit measured in undamped free vibration with the
 //! two-pass predictor (docs/performance.md, "Stability"), and the refusal of a dt above it.
+//! The limit is set by the shear wave speed c_s = √(G/ρ), not by c_p.
 //! Knows nothing about the step itself.
 
 use crate::error::CoreError;
 use crate::material::Material;
 
-/// Default dt factor f in dt = f·R/c_p. Free vibration (no damping, 20 000+ steps) keeps the
-/// total energy flat up to the limit below; 0.5 leaves a factor of two of margin for the
-/// stiffening of contacts and the mean-stress coupling after fracture.
+/// Default dt factor f in dt = f·R/c_p. At ν = 0.3 this is 0.27 R/c_s, a factor 2.4 below the
+/// measured divergence (0.64–0.69 R/c_s): margin for contact stiffening after fracture and for
+/// the slow drift the two-pass predictor shows in porous samples at any dt (docs/performance.md).
 pub const DEFAULT_DT_FACTOR: f64 = 0.5;
 
-/// Largest accepted dt factor. The two-pass predictor was measured energy-stable in free
-/// vibration up to f = 1.0 (solid and porous bricks) and unstable above 1.1; requests above
-/// 1.0 are refused, not run.
-pub const MAX_DT_FACTOR: f64 = 1.0;
+/// The stable limit in units of R/c_s, c_s = √(G/ρ). Free vibration of a solid fcc brick
+/// (two-pass predictor, 3000–20 000 steps) diverges at dt = 0.85–0.9 R/c_p for ν = −0.5,
+/// 0.95–1.0 for ν = 0, 1.05–1.1 for ν = 0.15–0.2 and 1.25–1.3 for ν = 0.3: in every case at
+/// 0.64–0.69 R/c_s, because the shear and rotation modes, not the P wave, are the fastest.
+/// The accepted limit is 0.6 R/c_s (1.12 R/c_p for ν = 0.3); a larger dt is refused.
+pub const MAX_SHEAR_DT_FACTOR: f64 = 0.6;
 
 /// R / c_p for automata of diameter `d` (m): the time unit of the factor.
 pub fn time_unit(material: &Material, diameter_m: f64) -> f64 {
     0.5 * diameter_m / material.p_wave_speed()
+}
+
+/// The largest accepted dt, s: [`MAX_SHEAR_DT_FACTOR`] · R / c_s.
+pub fn stable_limit(material: &Material, diameter_m: f64) -> f64 {
+    let c_s = (material.shear_modulus() / material.density_kg_m3).sqrt();
+    MAX_SHEAR_DT_FACTOR * 0.5 * diameter_m / c_s
 }
 
 /// Resolves the time step: an explicit `dt_s` wins over `factor`. Refuses a dt above the
@@ -31,7 +40,7 @@ pub fn resolve(
     dt_s: Option<f64>,
 ) -> Result<f64, CoreError> {
     let unit = time_unit(material, diameter_m);
-    let limit = MAX_DT_FACTOR * unit;
+    let limit = stable_limit(material, diameter_m);
     let dt = match dt_s {
         Some(dt) => {
             crate::error::check("engine.dt_s", dt, dt > 0.0, "must be > 0")?;
@@ -42,12 +51,11 @@ pub fn resolve(
             factor * unit
         }
     };
-    // a small tolerance so that dt_factor = MAX_DT_FACTOR itself is accepted
-    if dt > limit * (1.0 + 1e-12) {
+    if dt > limit {
         return Err(CoreError::TimeStepTooLarge {
             dt_s: dt,
             limit_s: limit,
-            max_factor: MAX_DT_FACTOR,
+            max_factor: limit / unit,
         });
     }
     Ok(dt)
@@ -65,6 +73,16 @@ mod tests {
         assert!((resolve(&m, 1e-6, 0.5, None).unwrap() - 0.5 * u).abs() < 1e-25);
         let e = resolve(&m, 1e-6, 1.5, None).unwrap_err();
         assert!(matches!(e, CoreError::TimeStepTooLarge { .. }));
+        // ν = 0.3: the limit is 0.6 R/c_s = 1.12 R/c_p
+        assert!((stable_limit(&m, 1e-6) / u - 1.122).abs() < 0.01);
+        assert!(resolve(&m, 1e-6, 1.1, None).is_ok());
+        assert!(resolve(&m, 1e-6, 1.15, None).is_err());
+        // ν = 0: the limit falls to 0.85 R/c_p (measured divergence 0.95–1.0)
+        let m0 = Material {
+            poisson_ratio: 0.0,
+            ..m
+        };
+        assert!(resolve(&m0, 1e-6, 0.9, None).is_err());
         assert!(resolve(&m, 1e-6, 0.5, Some(2.0 * u)).is_err());
         assert!(
             resolve(&m, 1e-6, 0.5, Some(-1.0))

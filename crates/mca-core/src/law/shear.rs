@@ -30,6 +30,7 @@ impl ShearLaw {
     pub fn increment(
         &self,
         r: f64,
+        inv_r: f64,
         n_old: [f64; 3],
         n: [f64; 3],
         q_ij: f64,
@@ -45,7 +46,8 @@ impl ShearLaw {
         ];
         let du = sub(scale(sub(n, n_old), r), cross(qth, n_mid));
         let du = sub(du, scale(n, dot(du, n)));
-        scale(du, self.two_g / (q_ij + q_ji))
+        // 2G/(q_ij + q_ji) with q_ij + q_ji = r (the arms are rescaled to sum to r)
+        scale(du, self.two_g * inv_r)
     }
 }
 
