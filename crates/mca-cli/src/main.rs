@@ -22,6 +22,8 @@ enum Command {
     /// Percolation analysis: site-percolation thresholds of built-in lattices.
     #[command(subcommand)]
     Percolation(commands::percolation::PercolationCommand),
+    /// Run a uniaxial compression of a scene (the embedded default without a file).
+    Run(commands::run::RunArgs),
     /// Build the sample of a scene and report porosity, counts and pore clusters.
     Sample(commands::sample::SampleArgs),
     /// Fit a porosity law or a user formula to tabulated data (Levenberg–Marquardt).
@@ -38,6 +40,7 @@ fn main() {
     };
     let result = match cli.command {
         Command::Percolation(cmd) => commands::percolation::execute(cmd),
+        Command::Run(args) => commands::run::execute(args),
         Command::Sample(args) => commands::sample::execute(args),
         Command::Fit(args) => commands::fit::execute(args),
     };

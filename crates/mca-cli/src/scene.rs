@@ -51,6 +51,179 @@ pub struct SampleSection {
     pub remove_fragments: bool,
 }
 
+/// `[material]`: the automaton material. Physical constants: every key is required.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSection {
+    pub young_modulus_pa: f64,
+    pub poisson_ratio: f64,
+    pub density_kg_m3: f64,
+    /// σc; `inf` disables fracture.
+    pub strength_pa: f64,
+}
+
+/// `[loading]`: the uniaxial compression. Absent keys take mca-core's documented defaults.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LoadingSection {
+    pub velocity_m_s: Option<f64>,
+    pub ramp_time_s: Option<f64>,
+    pub max_strain: Option<f64>,
+    pub stop_drop_fraction: Option<f64>,
+    pub max_steps: Option<u64>,
+}
+
+/// `[engine]`: numerical knobs of the explicit integrator.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EngineSection {
+    pub dt_factor: Option<f64>,
+    pub dt_s: Option<f64>,
+    pub predictor: Option<String>,
+    pub surface_rule: Option<String>,
+    pub friction: Option<f64>,
+    /// 0 or absent: all available cores.
+    pub threads: Option<usize>,
+}
+
+/// `[fracture]`: the criterion of bonded pairs.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FractureSection {
+    /// "mises" (default), "drucker-prager" or "none".
+    pub criterion: Option<String>,
+    /// Drucker–Prager pressure sensitivity α.
+    pub alpha: Option<f64>,
+}
+
+/// `[analysis]`: how the summary is read off the diagram.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AnalysisSection {
+    pub fit_window: Option<[f64; 2]>,
+}
+
+/// `[output]`: what is written and how often.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    pub row_every_steps: Option<u64>,
+    pub progress_every_steps: Option<u64>,
+    /// 0 or absent: no VTK snapshots.
+    pub vtk_every_steps: Option<u64>,
+}
+
+/// Everything a compression run needs, resolved from a scene (defaults filled from mca-core).
+#[derive(Debug, Clone)]
+pub struct ResolvedRun {
+    pub sample: SampleSection,
+    pub material: mca_core::Material,
+    pub engine: mca_core::EngineParams,
+    pub loading: mca_core::CompressionScene,
+    pub vtk_every_steps: u64,
+}
+
+impl ResolvedRun {
+    pub fn from_scene(scene: &Scene) -> Result<ResolvedRun> {
+        use mca_core::fracture::{DruckerPrager, Mises};
+        use mca_core::{
+            CompressionScene, EngineParams, Fracture, Material, Predictor, SurfaceRule,
+        };
+
+        let sample: SampleSection = scene.section("sample")?;
+        let m: MaterialSection = scene.section("material")?;
+        let l: LoadingSection = scene.section("loading")?;
+        let e: EngineSection = scene.section("engine")?;
+        let f: FractureSection = scene.section("fracture")?;
+        let a: AnalysisSection = scene.section("analysis")?;
+        let o: OutputSection = scene.section("output")?;
+
+        let material = Material {
+            young_modulus_pa: m.young_modulus_pa,
+            poisson_ratio: m.poisson_ratio,
+            density_kg_m3: m.density_kg_m3,
+            strength_pa: m.strength_pa,
+        };
+        let mut engine = EngineParams::default();
+        if let Some(v) = e.dt_factor {
+            engine.dt_factor = v;
+        }
+        engine.dt_s = e.dt_s;
+        if let Some(name) = &e.predictor {
+            engine.predictor = Predictor::from_name(name).ok_or_else(|| {
+                input_error(format!(
+                    "engine.predictor = \"{name}\" is unknown: allowed values are \"two-pass\", \"lagged\""
+                ))
+            })?;
+        }
+        if let Some(name) = &e.surface_rule {
+            engine.surface_rule = SurfaceRule::from_name(name).ok_or_else(|| {
+                input_error(format!(
+                    "engine.surface_rule = \"{name}\" is unknown: allowed values are \"face-area\", \"divisor\", \"pyramid-volume\", \"plain\""
+                ))
+            })?;
+        }
+        if let Some(v) = e.friction {
+            engine.friction = v;
+        }
+        engine.threads = match e.threads {
+            None | Some(0) => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            Some(t) => t,
+        };
+        engine.fracture = match f.criterion.as_deref() {
+            None | Some("mises") => Fracture::Mises(Mises),
+            Some("drucker-prager") => Fracture::DruckerPrager(DruckerPrager {
+                alpha: f.alpha.ok_or_else(|| {
+                    input_error("fracture.alpha is required with criterion = \"drucker-prager\"")
+                })?,
+            }),
+            Some("none") => Fracture::None,
+            Some(other) => {
+                return Err(input_error(format!(
+                    "fracture.criterion = \"{other}\" is unknown: allowed values are \"mises\", \"drucker-prager\", \"none\""
+                )));
+            }
+        };
+        let mut loading = CompressionScene::default();
+        if let Some(v) = l.velocity_m_s {
+            loading.velocity_m_s = v;
+        }
+        if l.ramp_time_s.is_some() {
+            loading.ramp_time_s = l.ramp_time_s;
+        }
+        if let Some(v) = l.max_strain {
+            loading.max_strain = v;
+        }
+        if let Some(v) = l.stop_drop_fraction {
+            loading.stop_drop_fraction = v;
+        }
+        if let Some(v) = l.max_steps {
+            loading.max_steps = v;
+        }
+        if let Some(v) = a.fit_window {
+            loading.fit_window = v;
+        }
+        if let Some(v) = o.row_every_steps {
+            loading.row_every_steps = v;
+        }
+        if let Some(v) = o.progress_every_steps {
+            loading.progress_every_steps = v;
+        }
+        let vtk_every_steps = o.vtk_every_steps.unwrap_or(0);
+        if vtk_every_steps > 0 {
+            // snapshots are taken at progress reports: report at least that often
+            loading.progress_every_steps = loading.progress_every_steps.min(vtk_every_steps);
+        }
+        Ok(ResolvedRun {
+            sample,
+            material,
+            engine,
+            loading,
+            vtk_every_steps,
+        })
+    }
+}
+
 fn default_packing() -> String {
     "fcc".into()
 }
@@ -74,7 +247,9 @@ pub struct Scene {
 }
 
 /// The sections every scene may have. Anything else at the top level is an error.
-const SECTIONS: &[&str] = &["sample", "material", "loading", "run", "output"];
+const SECTIONS: &[&str] = &[
+    "sample", "material", "loading", "engine", "fracture", "analysis", "output",
+];
 
 impl Scene {
     /// Reads a scene file, or the embedded default when `path` is `None`.

@@ -3,4 +3,5 @@
 
 pub mod fit;
 pub mod percolation;
+pub mod run;
 pub mod sample;

@@ -1,0 +1,168 @@
+//! End-to-end tests of `mca run`: the files of a run, the summary's fields, VTK output, and
+//! the bad-input contract (exit 2, one-line error naming the key, nothing written).
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn mca(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mca"))
+        .args(args)
+        .output()
+        .expect("run mca")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("mca-run-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// A tiny elastic scene: 3 × 3 × 4 d fcc brick to 0.3 % strain.
+const TINY: &[&str] = &[
+    "--set",
+    "sample.base=3",
+    "--set",
+    "sample.height=4",
+    "--set",
+    "sample.porosity=0",
+    "--set",
+    "loading.max_strain=0.003",
+    "--set",
+    "loading.velocity_m_s=2",
+];
+
+#[test]
+fn a_run_writes_diagram_summary_scene_and_vtk() {
+    let out = temp_dir("files");
+    let mut args = vec![
+        "run",
+        "--json",
+        "--threads",
+        "2",
+        "--vtk",
+        "50",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(TINY);
+    let o = mca(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let on_disk: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary, on_disk);
+    for key in [
+        "e_eff_pa",
+        "nu_eff",
+        "strength_pa",
+        "strain_at_peak",
+        "porosity",
+        "n_automata",
+        "n_pairs",
+        "steps",
+        "dt_s",
+        "wall_s",
+        "automaton_steps_per_s",
+        "threads",
+        "seed",
+        "scene",
+    ] {
+        assert!(!summary[key].is_null(), "summary.{key} missing");
+    }
+    assert_eq!(summary["complete"], true);
+    assert_eq!(summary["threads"], 2);
+    assert_eq!(summary["scene"]["sample"]["base"], 3);
+    let e = summary["e_eff_pa"].as_f64().unwrap();
+    assert!(
+        e > 40e9 && e < 100e9,
+        "a 3 d brick of 80 GPa material: E_eff = {e}"
+    );
+
+    let csv = std::fs::read_to_string(out.join("diagram.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "step,time_s,strain,stress_pa,lateral_strain,kinetic_energy_j,elastic_energy_j,broken_pairs"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len() as u64, summary["diagram_rows"].as_u64().unwrap());
+    assert!(rows.windows(2).all(|w| w[1][0] > w[0][0]), "steps ascend");
+    assert!(
+        std::fs::read_to_string(out.join("scene.toml"))
+            .unwrap()
+            .contains("[sample]")
+    );
+    let pvd = std::fs::read_to_string(out.join("run.pvd")).unwrap();
+    assert!(pvd.contains("vtk/frame_final.vtu"));
+    assert!(summary["vtk_frames"].as_u64().unwrap() >= 2);
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn thread_count_does_not_change_the_result() {
+    let run = |threads: &str| {
+        let out = temp_dir(&format!("threads{threads}"));
+        let mut args = vec![
+            "run",
+            "--json",
+            "--threads",
+            threads,
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(TINY);
+        let o = mca(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let csv = std::fs::read_to_string(out.join("diagram.csv")).unwrap();
+        std::fs::remove_dir_all(&out).unwrap();
+        csv
+    };
+    assert_eq!(
+        run("1"),
+        run("2"),
+        "diagram bit-identical for 1 and 2 threads"
+    );
+}
+
+fn assert_input_error(sets: &[&str], names: &str) {
+    let out = temp_dir("bad");
+    let mut args = vec!["run", "--out", out.to_str().unwrap()];
+    for s in sets {
+        args.push("--set");
+        args.push(s);
+    }
+    let o = mca(&args);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{sets:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.contains(names), "should name {names}: {err}");
+    assert!(!out.exists(), "nothing written on bad input");
+}
+
+#[test]
+fn bad_scene_values_are_refused_before_anything_is_written() {
+    assert_input_error(
+        &["material.young_modulus_pa=-1"],
+        "material.young_modulus_pa",
+    );
+    assert_input_error(&["material.poisson_ratio=0.5"], "material.poisson_ratio");
+    assert_input_error(&["material.poisson_ratio=-1.2"], "material.poisson_ratio");
+    assert_input_error(&["material.density_kg_m3=0"], "material.density_kg_m3");
+    assert_input_error(
+        &["material.young_modulus_pa=nan"],
+        "material.young_modulus_pa",
+    );
+    assert_input_error(&["sample.base=1"], "sample.base");
+    assert_input_error(&["engine.dt_factor=50"], "engine.dt_factor");
+    assert_input_error(&["engine.predictor=magic"], "engine.predictor");
+    assert_input_error(&["loading.max_strain=0"], "loading.max_strain");
+    assert_input_error(&["fracture.criterion=tresca"], "fracture.criterion");
+    assert_input_error(&["engine.dt_s=1e-6"], "engine.dt_s");
+}
