@@ -64,3 +64,15 @@ fn bad_input_is_one_line_naming_the_key_with_exit_2() {
     std::fs::write(&bad, "[sample\nbase = 3\n").unwrap();
     assert_input_error(&["sample", bad.to_str().unwrap()], "malformed TOML");
 }
+
+#[test]
+fn every_shipped_scene_builds() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let v = json(&mca(&["sample", path.to_str().unwrap(), "--json"]));
+            assert!(v["n_automata"].as_u64().unwrap() > 0, "{}", path.display());
+        }
+    }
+}
