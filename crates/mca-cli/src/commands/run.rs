@@ -90,7 +90,14 @@ pub fn execute(args: RunArgs) -> Result<()> {
     let report = run.run(&mut observer);
     observer.finish()?;
 
-    let summary = summary_json(&report, &sample, &scene, &resolved, &observer);
+    let summary = summary_json(
+        &report,
+        &sample,
+        &scene,
+        &resolved,
+        observer.rows,
+        observer.vtk_frames.len(),
+    );
     let text = serde_json::to_string_pretty(&summary)?;
     write_atomic(&out.join("summary.json"), text.as_bytes())
         .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
@@ -311,7 +318,7 @@ pub fn mises_stress(s: &[f64; 6]) -> f64 {
         .sqrt()
 }
 
-fn stop_name(stop: StopReason) -> &'static str {
+pub fn stop_name(stop: StopReason) -> &'static str {
     match stop {
         StopReason::MaxStrain => "max_strain",
         StopReason::StressDrop => "stress_drop",
@@ -325,12 +332,15 @@ fn finite_or_null(x: f64) -> Value {
     if x.is_finite() { json!(x) } else { Value::Null }
 }
 
-fn summary_json(
+/// The summary of a finished (or stopped) run as one JSON object: the fields of
+/// `mca_core::Summary`, completeness, the sample report and the full resolved scene.
+pub fn summary_json(
     report: &RunReport,
     sample: &Sample,
     scene: &Scene,
     resolved: &ResolvedRun,
-    observer: &RunObserver,
+    diagram_rows: usize,
+    vtk_frames: usize,
 ) -> Value {
     let s = &report.summary;
     let scene_json = serde_json::to_value(&scene.table).unwrap_or(Value::Null);
@@ -365,8 +375,8 @@ fn summary_json(
         "surface_rule": s.surface_rule,
         "predictor": s.predictor,
         "memory_bytes_per_automaton": s.memory_bytes_per_automaton,
-        "diagram_rows": observer.rows,
-        "vtk_frames": observer.vtk_frames.len(),
+        "diagram_rows": diagram_rows,
+        "vtk_frames": vtk_frames,
         "stage_seconds": stage_json(report),
         "sample": sample_json(sample),
         "scene_source": scene.source,

@@ -1,0 +1,314 @@
+//! Sweeps: many runs of one base scene with per-run overrides, executed in parallel across
+//! runs, each result written atomically to its own JSON file the moment it finishes, and an
+//! aggregated CSV at the end. A rerun skips every run whose result file is already there and
+//! valid, so an interrupted sweep loses nothing that finished.
+//!
+//! Owns: run ids, result files, the skip rule, the overall progress bar, the aggregate.
+//! Knows nothing about figures or fits (xtask's business).
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde_json::Value;
+
+use crate::commands::run::summary_json;
+use crate::commands::sample::build_sample;
+use crate::output::atomic::write_atomic;
+use crate::scene::{ResolvedRun, Scene};
+
+/// One run of a sweep: an id (file-name safe) and the `--set` overrides applied to the base scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    pub id: String,
+    pub sets: Vec<String>,
+}
+
+/// How a sweep runs.
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    /// Runs executed at the same time.
+    pub parallel_runs: usize,
+    /// Threads of each run's own pool.
+    pub threads_per_run: usize,
+    /// Show an overall progress bar on a terminal (stderr).
+    pub progress: bool,
+}
+
+impl Default for SweepOptions {
+    fn default() -> Self {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        SweepOptions {
+            parallel_runs: cores,
+            threads_per_run: 1,
+            progress: true,
+        }
+    }
+}
+
+/// The result file of a run.
+pub fn result_path(dir: &Path, id: &str) -> PathBuf {
+    dir.join("runs").join(format!("{id}.json"))
+}
+
+/// A finished result: parses, has `"complete": true` and the id it should have.
+fn valid_result(path: &Path, id: &str) -> Option<Value> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: Value = serde_json::from_str(&text).ok()?;
+    (v["complete"] == Value::Bool(true) && v["run_id"] == Value::String(id.to_string()))
+        .then_some(v)
+}
+
+/// Runs (or skips) every run of the sweep and returns the results in the order of `runs`.
+/// A run that fails is reported in its result (`complete: false`, `error`) and rerun next time.
+pub fn run_sweep(
+    base: &Scene,
+    runs: &[RunSpec],
+    dir: &Path,
+    options: &SweepOptions,
+) -> Result<Vec<Value>> {
+    std::fs::create_dir_all(dir.join("runs"))
+        .with_context(|| format!("creating {}", dir.display()))?;
+    // validate every run up front, so a typo fails the sweep before hours of work
+    let mut prepared = Vec::with_capacity(runs.len());
+    for run in runs {
+        if run.id.is_empty()
+            || !run
+                .id
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        {
+            anyhow::bail!(
+                "sweep run id `{}` must be non-empty and use only [A-Za-z0-9._-]",
+                run.id
+            );
+        }
+        let mut scene = base.clone();
+        scene.apply_sets(&run.sets)?;
+        scene.apply_sets(&[format!("engine.threads={}", options.threads_per_run)])?;
+        let resolved =
+            ResolvedRun::from_scene(&scene).with_context(|| format!("sweep run `{}`", run.id))?;
+        prepared.push((run, scene, resolved));
+    }
+    let todo: Vec<usize> = (0..runs.len())
+        .filter(|&k| valid_result(&result_path(dir, &runs[k].id), &runs[k].id).is_none())
+        .collect();
+    let bar = if options.progress && std::io::stderr().is_terminal() {
+        let bar = ProgressBar::new(runs.len() as u64);
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} runs  ETA {eta}  {msg}",
+            )
+            .expect("static template"),
+        );
+        bar.set_position((runs.len() - todo.len()) as u64);
+        bar
+    } else {
+        ProgressBar::hidden()
+    };
+    let failures = Mutex::new(Vec::new());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.parallel_runs.max(1))
+        .build()
+        .context("building the sweep thread pool")?;
+    pool.install(|| {
+        todo.par_iter().for_each(|&k| {
+            let (run, scene, resolved) = &prepared[k];
+            let outcome = run_one(run, scene, resolved, dir);
+            if let Err(e) = outcome {
+                failures
+                    .lock()
+                    .expect("no panics while locked")
+                    .push(format!("{}: {e:#}", run.id));
+            }
+            bar.inc(1);
+            bar.set_message(run.id.clone());
+        })
+    });
+    bar.finish_and_clear();
+    let failures = failures.into_inner().expect("no panics while locked");
+    let mut results = Vec::with_capacity(runs.len());
+    for run in runs {
+        let path = result_path(dir, &run.id);
+        match std::fs::read_to_string(&path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        {
+            Some(v) => results.push(v),
+            None => results.push(serde_json::json!({"run_id": run.id, "complete": false})),
+        }
+    }
+    if !failures.is_empty() {
+        eprintln!(
+            "{} of {} runs failed (rerun the sweep to retry them):",
+            failures.len(),
+            runs.len()
+        );
+        for f in &failures {
+            eprintln!("  {f}");
+        }
+    }
+    Ok(results)
+}
+
+fn run_one(run: &RunSpec, scene: &Scene, resolved: &ResolvedRun, dir: &Path) -> Result<()> {
+    let sample = build_sample(&resolved.sample)?;
+    let compression = mca_core::compression::CompressionRun::new(
+        &sample,
+        &resolved.material,
+        &resolved.engine,
+        &resolved.loading,
+    )?;
+    let mut rows = mca_core::Recorder::default();
+    let report = compression.run(&mut rows);
+    let mut summary = summary_json(&report, &sample, scene, resolved, rows.rows.len(), 0);
+    summary["run_id"] = Value::String(run.id.clone());
+    summary["overrides"] = serde_json::to_value(&run.sets)?;
+    // the diagram first, so a result file never points at a missing diagram
+    let mut csv = String::from(
+        "step,time_s,strain,stress_pa,lateral_strain,kinetic_energy_j,elastic_energy_j,broken_pairs\n",
+    );
+    for r in &rows.rows {
+        csv.push_str(&format!(
+            "{},{:e},{:e},{:e},{:e},{:e},{:e},{}\n",
+            r.step,
+            r.time_s,
+            r.strain,
+            r.stress_pa,
+            r.lateral_strain,
+            r.kinetic_energy_j,
+            r.elastic_energy_j,
+            r.broken_pairs
+        ));
+    }
+    write_atomic(
+        &dir.join("runs").join(format!("{}.csv", run.id)),
+        csv.as_bytes(),
+    )?;
+    write_atomic(
+        &result_path(dir, &run.id),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    if let Some(e) = &report.error {
+        anyhow::bail!("{e}");
+    }
+    Ok(())
+}
+
+/// Writes the chosen summary fields of every result as one CSV (one row per run).
+pub fn write_aggregate(path: &Path, results: &[Value], fields: &[&str]) -> Result<()> {
+    let mut csv = String::from("run_id");
+    for f in fields {
+        csv.push(',');
+        csv.push_str(f);
+    }
+    csv.push('\n');
+    for r in results {
+        csv.push_str(r["run_id"].as_str().unwrap_or(""));
+        for f in fields {
+            csv.push(',');
+            let v = f.split('.').fold(r, |v, key| &v[key]);
+            match v {
+                Value::Number(n) => csv.push_str(&n.to_string()),
+                Value::Bool(b) => csv.push_str(if *b { "true" } else { "false" }),
+                Value::String(s) => csv.push_str(s),
+                _ => {}
+            }
+        }
+        csv.push('\n');
+    }
+    write_atomic(path, csv.as_bytes()).with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TINY: &str = r#"
+[sample]
+diameter_m = 1e-6
+base = 3
+height = 4
+[material]
+young_modulus_pa = 80e9
+poisson_ratio = 0.3
+density_kg_m3 = 6000
+strength_pa = inf
+[loading]
+max_strain = 0.002
+velocity_m_s = 2
+"#;
+
+    #[test]
+    fn results_are_written_skipped_on_rerun_and_aggregated() {
+        let dir = std::env::temp_dir().join(format!("mca-sweep-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let base = Scene::parse(TINY, "tiny".into()).unwrap();
+        let runs = vec![
+            RunSpec {
+                id: "solid".into(),
+                sets: vec![],
+            },
+            RunSpec {
+                id: "c10".into(),
+                sets: vec!["sample.porosity=0.1".into()],
+            },
+        ];
+        let opts = SweepOptions {
+            parallel_runs: 2,
+            threads_per_run: 1,
+            progress: false,
+        };
+        let first = run_sweep(&base, &runs, &dir, &opts).unwrap();
+        assert!(first.iter().all(|r| r["complete"] == true));
+        assert!(first[1]["e_eff_pa"].as_f64().unwrap() < first[0]["e_eff_pa"].as_f64().unwrap());
+        // a rerun skips finished runs: their files are not rewritten
+        let stamp = std::fs::metadata(result_path(&dir, "solid"))
+            .unwrap()
+            .modified()
+            .unwrap();
+        let second = run_sweep(&base, &runs, &dir, &opts).unwrap();
+        assert_eq!(first, second);
+        assert_eq!(
+            std::fs::metadata(result_path(&dir, "solid"))
+                .unwrap()
+                .modified()
+                .unwrap(),
+            stamp
+        );
+        // a damaged result file is redone
+        std::fs::write(result_path(&dir, "c10"), "{ truncated").unwrap();
+        let third = run_sweep(&base, &runs, &dir, &opts).unwrap();
+        assert_eq!(
+            third[1]["e_eff_pa"], first[1]["e_eff_pa"],
+            "same seed, same answer"
+        );
+        write_aggregate(
+            &dir.join("data.csv"),
+            &third,
+            &["porosity", "e_eff_pa", "sample.n_automata"],
+        )
+        .unwrap();
+        let csv = std::fs::read_to_string(dir.join("data.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 3);
+        assert!(csv.starts_with("run_id,porosity,e_eff_pa,sample.n_automata\nsolid,0"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_bad_override_fails_before_any_run() {
+        let dir = std::env::temp_dir().join(format!("mca-sweep-bad-{}", std::process::id()));
+        let base = Scene::parse(TINY, "tiny".into()).unwrap();
+        let runs = vec![RunSpec {
+            id: "x".into(),
+            sets: vec!["engine.predictor=magic".into()],
+        }];
+        let err = run_sweep(&base, &runs, &dir, &SweepOptions::default()).unwrap_err();
+        assert!(format!("{err:#}").contains("engine.predictor"));
+        assert!(!result_path(&dir, "x").exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
