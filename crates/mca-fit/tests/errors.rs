@@ -1,4 +1,5 @@
-//! Typed refusals: every bad input gives its own `FitError` variant before iterating, and a
+//! Typed refusals and closed-form checks: every bad input gives its own `FitError` variant
+//! before iterating, the covariance matches textbook formulas (unweighted and weighted), and a
 //! model that does not determine its parameters is reported as a singular Jacobian.
 //!
 //! Owns: small hand-made models and data for each refusal. Must not know: the CLI's
@@ -243,4 +244,29 @@ fn a_linear_model_gives_the_textbook_standard_errors() {
     let rho = -sx / (n * sxx).sqrt();
     assert!((r.correlation[(0, 1)] - rho).abs() < 1e-10);
     assert!((r.reduced_chi2 - s2).abs() < 1e-15);
+}
+
+#[test]
+fn weights_give_the_closed_form_weighted_covariance() {
+    // Weighted straight line: with σ given the covariance is (XᵀWX)⁻¹ exactly, not rescaled
+    // by the residuals; rounding-level tolerance (1e-10) because it is closed form.
+    let x = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+    let y = [0.9, 3.2, 4.8, 7.1, 9.3, 10.8];
+    let s = [0.1, 0.2, 0.1, 0.4, 0.2, 0.3];
+    let r = fit_curve(&Line, &x, &y, Some(&s), &[0.0, 0.0], &opts()).unwrap();
+    let w: Vec<f64> = s.iter().map(|v| 1.0 / (v * v)).collect();
+    let sw: f64 = w.iter().sum();
+    let swx: f64 = w.iter().zip(&x).map(|(a, b)| a * b).sum();
+    let swxx: f64 = w.iter().zip(&x).map(|(a, b)| a * b * b).sum();
+    let d = sw * swxx - swx * swx;
+    let (var_a, var_b, cov_ab) = (swxx / d, sw / d, -swx / d);
+    assert!((r.covariance[(0, 0)] / var_a - 1.0).abs() < 1e-10);
+    assert!((r.covariance[(1, 1)] / var_b - 1.0).abs() < 1e-10);
+    assert!((r.covariance[(0, 1)] / cov_ab - 1.0).abs() < 1e-10);
+    assert!(r.weighted);
+    // the RSS is the weighted χ²
+    let chi2: f64 = (0..6)
+        .map(|i| w[i] * (y[i] - r.params[0] - r.params[1] * x[i]).powi(2))
+        .sum();
+    assert!((r.rss / chi2 - 1.0).abs() < 1e-10);
 }
