@@ -83,7 +83,8 @@ pub struct Pairs {
     /// Scratch: the normal distance increment of the step in progress (stages B–F), then the
     /// contact arm q_ij (stages F–H).
     pub(crate) distance_increment: Vec<f64>,
-    /// Scratch: trial mean-stress contributions (passes 1–2), then the pair force F_p on `first`.
+    /// Scratch: slot 2 holds r^(n+1) from stage B to F; slots 0–1 the trial mean-stress
+    /// contributions q_ij S σ, q_ji S σ (stages D–E); then the pair force F_p on `first` (F–G).
     pub(crate) scratch: Vec<[f64; 3]>,
 }
 

@@ -28,7 +28,7 @@ use rayon::prelude::*;
 
 use crate::boundary::Prescribed;
 use crate::fracture::{Fracture, FractureCriterion};
-use crate::law::{CoulombContact, NormalLaw, RotationLaw, ShearLaw, rotate};
+use crate::law::{CoulombContact, NormalLaw, Rotation, RotationLaw, ShearLaw};
 use crate::material::Material;
 use crate::state::{Automata, PairState, Pairs, State, add, cross, dot, norm, scale, sub};
 
@@ -282,6 +282,7 @@ fn distances(p: &mut Pairs, position: &[[f64; 3]]) {
         distance,
         contact_distance,
         distance_increment,
+        scratch,
         ..
     } = p;
     let (first, second, distance, contact_distance) =
@@ -289,10 +290,11 @@ fn distances(p: &mut Pairs, position: &[[f64; 3]]) {
     (
         state.par_chunks_mut(PAIR_CHUNK),
         distance_increment.par_chunks_mut(PAIR_CHUNK),
+        scratch.par_chunks_mut(PAIR_CHUNK),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (st, dr))| {
+        .for_each(|(c, (st, dr, keep))| {
             let p0 = c * PAIR_CHUNK;
             for k in 0..st.len() {
                 let p = p0 + k;
@@ -300,6 +302,8 @@ fn distances(p: &mut Pairs, position: &[[f64; 3]]) {
                     position[second[p] as usize],
                     position[first[p] as usize],
                 ));
+                // r^(n+1) waits in the third scratch slot for the pair stage
+                keep[k][2] = r;
                 if st[k] == PairState::Bonded {
                     dr[k] = r - distance[p];
                 } else {
@@ -368,7 +372,8 @@ fn trial(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
             for m in 0..out.len() {
                 let q = p0 + m;
                 if state[q] == PairState::Open {
-                    out[m] = [0.0; 3];
+                    out[m][0] = 0.0;
+                    out[m][1] = 0.0;
                     continue;
                 }
                 let (i, j) = (first[q] as usize, second[q] as usize);
@@ -379,11 +384,9 @@ fn trial(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
                     s = s.min(0.0);
                 }
                 let f = area[q] * s * radius;
-                out[m] = [
-                    f * (1.0 + strain_first[q] + de_ij),
-                    f * (1.0 + strain_second[q] + de_ji),
-                    0.0,
-                ];
+                // slot 2 keeps r^(n+1) from stage B
+                out[m][0] = f * (1.0 + strain_first[q] + de_ij);
+                out[m][1] = f * (1.0 + strain_second[q] + de_ji);
             }
         });
 }
@@ -505,9 +508,10 @@ fn pair_update(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
                     let dth_j = scale(w[j], dt);
                     let spin = 0.5 * dot(add(dth_i, dth_j), n);
                     let psi = add(dphi, scale(n, spin));
-                    let mut t = rotate(tau[m], psi);
+                    let rot = Rotation::new(psi);
+                    let mut t = rot.apply(tau[m]);
                     t = sub(t, scale(n, dot(t, n)));
-                    let mut u = rotate(mu[m], psi);
+                    let mut u = rot.apply(mu[m]);
                     // increments (spec steps 8–9)
                     t = add(
                         t,

@@ -15,4 +15,4 @@ pub mod shear;
 pub use contact::CoulombContact;
 pub use normal::NormalLaw;
 pub use rotation::RotationLaw;
-pub use shear::{ShearLaw, rotate};
+pub use shear::{Rotation, ShearLaw, rotate};

@@ -56,23 +56,46 @@ impl ShearLaw {
 /// 1e-17 for θ² < 1e-4) instead of libm calls; larger angles take the exact formula.
 #[inline(always)]
 pub fn rotate(v: [f64; 3], psi: [f64; 3]) -> [f64; 3] {
-    let t2 = dot(psi, psi);
-    let (c, s, k) = if t2 < 1e-4 {
-        let c = 1.0 - t2 * (0.5 - t2 * (1.0 / 24.0 - t2 * (1.0 / 720.0)));
-        let s = 1.0 - t2 * (1.0 / 6.0 - t2 * (1.0 / 120.0 - t2 * (1.0 / 5040.0)));
-        let k = 0.5 - t2 * (1.0 / 24.0 - t2 * (1.0 / 720.0 - t2 * (1.0 / 40320.0)));
-        (c, s, k)
-    } else {
-        let t = t2.sqrt();
-        (t.cos(), t.sin() / t, (1.0 - t.cos()) / t2)
-    };
-    let pxv = cross(psi, v);
-    let pv = dot(psi, v) * k;
-    [
-        c * v[0] + s * pxv[0] + pv * psi[0],
-        c * v[1] + s * pxv[1] + pv * psi[1],
-        c * v[2] + s * pxv[2] + pv * psi[2],
-    ]
+    Rotation::new(psi).apply(v)
+}
+
+/// A rotation by the rotation vector ψ with its Rodrigues coefficients computed once, so that
+/// the pair stage rotates τ and μ with one set of coefficients.
+#[derive(Debug, Clone, Copy)]
+pub struct Rotation {
+    psi: [f64; 3],
+    c: f64,
+    s: f64,
+    k: f64,
+}
+
+impl Rotation {
+    #[inline(always)]
+    pub fn new(psi: [f64; 3]) -> Rotation {
+        let t2 = dot(psi, psi);
+        let (c, s, k) = if t2 < 1e-4 {
+            let c = 1.0 - t2 * (0.5 - t2 * (1.0 / 24.0 - t2 * (1.0 / 720.0)));
+            let s = 1.0 - t2 * (1.0 / 6.0 - t2 * (1.0 / 120.0 - t2 * (1.0 / 5040.0)));
+            let k = 0.5 - t2 * (1.0 / 24.0 - t2 * (1.0 / 720.0 - t2 * (1.0 / 40320.0)));
+            (c, s, k)
+        } else {
+            let t = t2.sqrt();
+            (t.cos(), t.sin() / t, (1.0 - t.cos()) / t2)
+        };
+        Rotation { psi, c, s, k }
+    }
+
+    #[inline(always)]
+    pub fn apply(&self, v: [f64; 3]) -> [f64; 3] {
+        let (psi, c, s) = (self.psi, self.c, self.s);
+        let pxv = cross(psi, v);
+        let pv = dot(psi, v) * self.k;
+        [
+            c * v[0] + s * pxv[0] + pv * psi[0],
+            c * v[1] + s * pxv[1] + pv * psi[1],
+            c * v[2] + s * pxv[2] + pv * psi[2],
+        ]
+    }
 }
 
 #[cfg(test)]

@@ -93,3 +93,63 @@ fn non_finite_state_stops_with_step_and_automaton() {
     assert!(e.to_string().contains("at step 1 (automaton"), "{e}");
     assert!(rec.rows.is_empty());
 }
+
+/// The loading diagram rises linearly to the first break and then peaks; the porous brick
+/// (C = 0.3) drops after its peak; it is softer and weaker than the solid brick of the same size
+/// (S0 Fig. 8, 10). The pore-free ordered brick keeps a plateau near 0.9 of its peak instead of
+/// dropping (mca-model.md §7 predicted this; docs/model.md), so the drop is asserted on the
+/// porous one.
+#[test]
+fn diagram_rises_peaks_drops_and_pores_weaken() {
+    let material = Material::zro2(2.0e9);
+    let scene = CompressionScene {
+        velocity_m_s: 2.0,
+        max_strain: 0.08,
+        row_every_steps: 10,
+        ..CompressionScene::default()
+    };
+    let mut runs = Vec::new();
+    for porosity in [0.0, 0.3] {
+        let sample = fcc(5.0, 7.5, porosity, 3);
+        let mut rec = Recorder::default();
+        let r = run_compression(
+            &sample,
+            &material,
+            &EngineParams::default(),
+            &scene,
+            &mut rec,
+        )
+        .unwrap();
+        assert!(r.complete && r.error.is_none(), "{:?}", r.error);
+        runs.push((r, rec));
+    }
+    let (solid, porous) = (&runs[0], &runs[1]);
+    for (r, rec) in [solid, porous] {
+        let s = &r.summary;
+        assert!(s.broken_pairs > 0);
+        // linear up to the first break: half the strain gives half the stress (±10 %)
+        let at = |e: f64| {
+            rec.rows
+                .iter()
+                .find(|row| row.strain >= e)
+                .unwrap()
+                .stress_pa
+        };
+        let ratio = at(0.5 * s.strain_at_first_break) / at(s.strain_at_first_break);
+        assert!((ratio - 0.5).abs() < 0.05, "not linear: {ratio}");
+        assert!(s.strength_pa >= at(s.strain_at_first_break));
+    }
+    let last = porous.1.rows.last().unwrap();
+    assert!(
+        last.stress_pa < 0.7 * porous.0.summary.strength_pa,
+        "porous: no drop ({:?})",
+        porous.0.stop
+    );
+    assert!(
+        porous.0.summary.e_eff_pa < 0.5 * solid.0.summary.e_eff_pa,
+        "E {} vs {}",
+        porous.0.summary.e_eff_pa,
+        solid.0.summary.e_eff_pa
+    );
+    assert!(porous.0.summary.strength_pa < 0.5 * solid.0.summary.strength_pa);
+}
