@@ -213,6 +213,7 @@ fn change_point_reports_c_star_with_an_uncertainty() {
     let s = v["c_star_stderr"].as_f64().unwrap();
     assert!((c - 0.2).abs() <= s, "C* = {c} ± {s}");
     assert!(v["params"]["C*"].is_number());
+    assert!(v["f_statistic"].as_f64().unwrap() > 10.0);
     assert!(v["stderr"]["below.Cmax"].is_number());
     assert_eq!(v["converged"], Value::Bool(true));
 }

@@ -45,6 +45,14 @@ pub struct ChangePointReport {
     pub n_params: usize,
     pub n_points: usize,
     pub profile: Vec<ProfilePoint>,
+    /// RSS of the `below` law fitted to all points (NaN if that fit failed): the
+    /// no-break alternative.
+    pub single_law_rss: f64,
+    /// F = ((RSS_single − RSS)/(p_total − p_below)) / (RSS/(n − p_total)): how much the
+    /// break improves on one law. The interval on C* is conditional on a break existing;
+    /// an F of order 1 says the data do not show one. (The split search makes the usual
+    /// F distribution optimistic, so read it as a screen, not a p-value.)
+    pub f_statistic: f64,
 }
 
 /// Fits `below` to points with x < C* and `above` to points with x > C*.
@@ -181,6 +189,17 @@ pub fn fit_change_point(
     };
     let c_star_stderr = (c_star - lo).max(hi - c_star);
 
+    let single_law_rss = below
+        .fit(&xs, &ys, ss.as_deref(), options)
+        .map(|r| r.rss)
+        .unwrap_or(f64::NAN);
+    let extra = (total_p - pb) as f64;
+    let f_statistic = if dof > 0 && rss_min > 0.0 {
+        ((single_law_rss - rss_min) / extra) / (rss_min / dof as f64)
+    } else {
+        f64::NAN
+    };
+
     Ok(ChangePointReport {
         c_star,
         c_star_stderr,
@@ -192,5 +211,7 @@ pub fn fit_change_point(
         n_params: total_p,
         n_points: n,
         profile,
+        single_law_rss,
+        f_statistic,
     })
 }

@@ -227,11 +227,37 @@ fn change_point_at_0_20_is_within_its_uncertainty() {
         .collect();
     let r = fit_change_point(&below, &above, &x, &y, None, &FitOptions::default()).unwrap();
     eprintln!(
-        "C* = {:.4} ± {:.4} (interval {:?}, crossing {}), rss {:.3e}",
-        r.c_star, r.c_star_stderr, r.interval, r.crossing, r.rss
+        "C* = {:.4} ± {:.4} (interval {:?}, crossing {}), rss {:.3e}, F {:.1}",
+        r.c_star, r.c_star_stderr, r.interval, r.crossing, r.rss, r.f_statistic
     );
     assert!((r.c_star - 0.20).abs() <= r.c_star_stderr, "{r:?}");
     // the profile must be informative: the interval must not cover the whole scan
     assert!(r.c_star_stderr < 0.08, "{}", r.c_star_stderr);
     assert!(r.below.converged && r.above.converged);
+    // the break is real here: one law over all points is far worse
+    assert!(r.f_statistic > 10.0, "F = {}", r.f_statistic);
+}
+
+#[test]
+fn change_point_without_a_break_shows_a_small_f() {
+    use mca_fit::fit_change_point;
+    // a single Eq. 15 curve: whatever split wins, F must not claim a strong break
+    let law = Law::normalised(LawKind::Power);
+    let x: Vec<f64> = (0..=45).map(|i| 0.01 * i as f64 + 0.0025).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let z = normals(&mut rng, x.len());
+    let y: Vec<f64> = x
+        .iter()
+        .zip(&z)
+        .map(|(&c, &e)| law.value(c, &[0.7213, 1.9026]) + 0.004 * e)
+        .collect();
+    let above = Law::normalised(LawKind::ShiftedPower);
+    let r = fit_change_point(&law, &above, &x, &y, None, &FitOptions::default()).unwrap();
+    eprintln!(
+        "no break: C* = {:.4} ± {:.4}, F = {:.2}",
+        r.c_star, r.c_star_stderr, r.f_statistic
+    );
+    // F with (4, 40) degrees of freedom: even maximised over ~35 splits it stays far
+    // below the ~440 that the real break of the previous test produces
+    assert!(r.f_statistic < 6.0, "F = {}", r.f_statistic);
 }

@@ -559,6 +559,8 @@ fn change_point_json(r: &ChangePointReport, spec: &str, t: &Table) -> Value {
         "interval": [r.interval.0, r.interval.1],
         "crossing": r.crossing,
         "rss": r.rss,
+        "single_law_rss": r.single_law_rss,
+        "f_statistic": r.f_statistic,
         "iterations": r.below.iterations + r.above.iterations,
         "converged": r.below.converged && r.above.converged,
         "reason": reason,
@@ -661,6 +663,11 @@ fn change_point_table(r: &ChangePointReport, header: &str) -> String {
         out,
         "  total rss {:.6e}, {} points, {} parameters",
         r.rss, r.n_points, r.n_params
+    );
+    let _ = writeln!(
+        out,
+        "  break vs the below law on all points: rss {:.6e}, F = {:.3} (F of order 1: the data show no break)",
+        r.single_law_rss, r.f_statistic
     );
     let _ = writeln!(out, "below C* ({} points):", r.below.n_points);
     params_block(&r.below, &mut out);
