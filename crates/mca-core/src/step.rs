@@ -633,13 +633,13 @@ fn gather_kick(
                 v[m] = vi;
                 w[m] = wi;
                 kinetic += 0.5 * (mass[i] * dot(vi, vi) + inertia[i] * dot(wi, wi));
-                let finite = f
-                    .iter()
-                    .chain(t.iter())
-                    .chain(vi.iter())
-                    .chain(wi.iter())
-                    .chain(position[i].iter())
-                    .all(|x| x.is_finite());
+                // one test: a NaN or an infinity anywhere makes the sum non-finite (the products
+                // with 0.0 keep the magnitudes irrelevant and cannot overflow a finite value)
+                let x = position[i];
+                let probe = (f[0] + f[1] + f[2] + t[0] + t[1] + t[2]) * 0.0
+                    + (vi[0] + vi[1] + vi[2] + wi[0] + wi[1] + wi[2]) * 0.0
+                    + (x[0] + x[1] + x[2]) * 0.0;
+                let finite = probe == 0.0;
                 if !finite && bad == u32::MAX {
                     bad = i as u32;
                 }
