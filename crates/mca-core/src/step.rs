@@ -461,11 +461,33 @@ fn pair_update(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
         .for_each(
             |(c, (st, rr, nn, sig, eij, eji, tau, mu, rc, force, dr_arm))| {
                 let p0 = c * PAIR_CHUNK;
-                for m in 0..st.len() {
-                    let q = p0 + m;
+                let len = st.len();
+                // equal lengths let the compiler drop the per-element bounds checks
+                let (first, second, area) = (
+                    &first[p0..p0 + len],
+                    &second[p0..p0 + len],
+                    &area[p0..p0 + len],
+                );
+                let (rr, nn, sig, eij, eji) = (
+                    &mut rr[..len],
+                    &mut nn[..len],
+                    &mut sig[..len],
+                    &mut eij[..len],
+                    &mut eji[..len],
+                );
+                let (tau, mu, rc, force, dr_arm) = (
+                    &mut tau[..len],
+                    &mut mu[..len],
+                    &mut rc[..len],
+                    &mut force[..len],
+                    &mut dr_arm[..len],
+                );
+                for m in 0..len {
+                    let q = m;
                     let (i, j) = (first[q] as usize, second[q] as usize);
                     let rv = sub(x[j], x[i]);
-                    let r = norm(rv);
+                    // r^(n+1) computed by stage B (no second square root)
+                    let r = force[m][2];
                     let inv_r = 1.0 / r;
                     let n = scale(rv, inv_r);
                     let dr = dr_arm[m];
