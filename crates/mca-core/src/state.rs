@@ -47,7 +47,8 @@ pub struct Automata {
     /// Mean stress σm^n = tr σ / 3 and σm^(n−1).
     pub mean_stress: Vec<f64>,
     pub mean_stress_prev: Vec<f64>,
-    /// Scratch: the mean-stress increment Δσm of the step in progress.
+    /// Scratch: the mean-stress increment Δσm of the step in progress; after the fracture stage
+    /// it holds each automaton's equivalent stress under the criterion (the bound of its pairs).
     pub mean_stress_increment: Vec<f64>,
     /// Strength σc_i.
     pub strength: Vec<f64>,

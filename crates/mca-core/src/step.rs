@@ -207,8 +207,8 @@ pub(crate) fn step(
     let t5 = Instant::now();
     let newly_broken = match k.fracture {
         Fracture::None => 0,
-        Fracture::Mises(c) => fracture(automata, pairs, &c),
-        Fracture::DruckerPrager(c) => fracture(automata, pairs, &c),
+        Fracture::Mises(c) => fracture(&mut *automata, pairs, &c),
+        Fracture::DruckerPrager(c) => fracture(&mut *automata, pairs, &c),
     };
     let t6 = Instant::now();
     timers.kick_drift += t1 - t0;
@@ -675,7 +675,31 @@ fn gather_kick(
 }
 
 /// Stage H: breaks the bonded pairs whose pair-averaged tensor exceeds min(σc_i, σc_j).
-fn fracture<C: FractureCriterion>(a: &Automata, p: &mut Pairs, criterion: &C) -> usize {
+///
+/// A criterion is a convex function of the tensor (Mises is a norm of the deviator; Drucker–Prager
+/// adds a linear term), and the pair tensor is a convex combination of the two automata's
+/// (weights q/r ∈ (0, 1)), so σ_eq(pair) ≤ max(σ_eq(σ_i), σ_eq(σ_j)). The per-automaton values
+/// are computed first (into the free Δσm scratch, which the next step's predictor overwrites)
+/// and pairs whose bound stays below the strength skip the pair tensor.
+fn fracture<C: FractureCriterion>(a: &mut Automata, p: &mut Pairs, criterion: &C) -> usize {
+    {
+        let Automata {
+            mean_stress_increment,
+            stress,
+            ..
+        } = &mut *a;
+        let stress = &*stress;
+        mean_stress_increment
+            .par_chunks_mut(AUTOMATON_CHUNK)
+            .enumerate()
+            .for_each(|(c, eq)| {
+                let i0 = c * AUTOMATON_CHUNK;
+                for m in 0..eq.len() {
+                    eq[m] = criterion.equivalent_stress(&stress[i0 + m]);
+                }
+            });
+    }
+    let bound = &a.mean_stress_increment;
     let Pairs {
         first,
         second,
@@ -702,6 +726,10 @@ fn fracture<C: FractureCriterion>(a: &Automata, p: &mut Pairs, criterion: &C) ->
                 }
                 let q = p0 + m;
                 let (i, j) = (first[q] as usize, second[q] as usize);
+                let limit = strength[i].min(strength[j]);
+                if bound[i].max(bound[j]) <= limit {
+                    continue;
+                }
                 // pair average weighted by the contact arms (q_ij + q_ji = r), as left by the gather
                 let wi = arm[q] / distance[q];
                 let wj = 1.0 - wi;
@@ -714,7 +742,7 @@ fn fracture<C: FractureCriterion>(a: &Automata, p: &mut Pairs, criterion: &C) ->
                     wi * si[4] + wj * sj[4],
                     wi * si[5] + wj * sj[5],
                 ];
-                if criterion.equivalent_stress(&s) > strength[i].min(strength[j]) {
+                if criterion.equivalent_stress(&s) > limit {
                     st[m] = PairState::Contact;
                     rc[m] = f64::INFINITY;
                     broken += 1;
