@@ -29,6 +29,34 @@
 //! assert!(e > 60e9 && e < 85e9, "E_eff = {e}");
 //! assert!(!rows.rows.is_empty());
 //! ```
+//!
+//! A driver that can be cancelled (Ctrl-C) and snapshots the state: implement [`Observer`];
+//! `progress` gets read access to the [`State`] and returns [`Control::Stop`] to stop, after
+//! which the report has `complete == false` and `stop == StopReason::Cancelled`.
+//!
+//! ```
+//! use mca_core::compression::CompressionRun;
+//! use mca_core::{CompressionScene, Control, DiagramRow, EngineParams, Material, Observer, Progress, State, StopReason};
+//! use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
+//!
+//! struct StopAfter(u64, usize);
+//! impl Observer for StopAfter {
+//!     fn row(&mut self, _row: &DiagramRow) { self.1 += 1; }
+//!     fn progress(&mut self, p: &Progress, state: &State) -> Control {
+//!         // a snapshot would read state.automata.position, .stress, state.pairs.state here
+//!         assert_eq!(state.n_automata(), 270);
+//!         if p.step >= self.0 { Control::Stop } else { Control::Continue }
+//!     }
+//! }
+//! let brick = BrickSpec { packing: Packing::Fcc, diameter_m: 1e-6, base: 5.0, height: 7.5 };
+//! let sample = Sample::build(brick, PoreSpec::default()).unwrap();
+//! let scene = CompressionScene { progress_every_steps: 100, ..CompressionScene::default() };
+//! let run = CompressionRun::new(&sample, &Material::zro2(2e9), &EngineParams::default(), &scene).unwrap();
+//! let report = run.run(&mut StopAfter(300, 0));
+//! assert_eq!(report.stop, StopReason::Cancelled);
+//! assert!(!report.complete);
+//! assert_eq!(report.summary.steps, 300);
+//! ```
 
 pub mod boundary;
 pub mod compression;
