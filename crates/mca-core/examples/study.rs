@@ -116,6 +116,7 @@ fn main() {
     let pred = Predictor::from_name(a.get(12).map(|s| s.as_str()).unwrap_or("two-pass"))
         .expect("predictor");
     let ramp_factor: f64 = arg(&a, 13, 10.0);
+    let rot: f64 = arg(&a, 14, 1.0);
     let sample = Sample::build(
         brick,
         PoreSpec {
@@ -131,6 +132,7 @@ fn main() {
         dt_factor: dtf,
         predictor: pred,
         threads,
+        rotation_stiffness_factor: rot,
         ..EngineParams::default()
     };
     let scene = CompressionScene {

@@ -9,7 +9,8 @@
 //!   of the loading layers);
 //! - E_eff: least-squares slope of stress against strain over the window
 //!   [`fit_window[0]`, `fit_window[1]`] × ε_ref, with ε_ref the strain at the first broken pair
-//!   (the last strain if nothing broke);
+//!   (the last strain if nothing broke); the window starts no earlier than the end of the velocity
+//!   ramp (strain ½ v t_r / h) when that leaves at least 10 % of it;
 //! - ν_eff: slope of the mean lateral strain of the middle third of the sample (automata whose
 //!   initial height lies in [h/3, 2h/3]; per axis the least-squares homogeneous strain of their
 //!   displacements) over the same window.
@@ -364,7 +365,14 @@ impl<'s> CompressionRun<'s> {
         } else {
             first_break
         };
-        let window = [scene.fit_window[0] * eps_ref, scene.fit_window[1] * eps_ref];
+        // the window starts after the velocity ramp (strain ½ v t_r / h): during the ramp the
+        // inertia of the sample adds to the reaction (measured: E_eff 0.6 % low at v = 1 m/s
+        // when the window overlapped the ramp)
+        let ramp_strain = 0.5 * scene.velocity_m_s * ramp / h;
+        let mut window = [scene.fit_window[0] * eps_ref, scene.fit_window[1] * eps_ref];
+        if ramp_strain > window[0] && ramp_strain < 0.9 * window[1] {
+            window[0] = ramp_strain;
+        }
         let in_window: Vec<&DiagramRow> = rows
             .iter()
             .filter(|r| r.strain >= window[0] && r.strain <= window[1])

@@ -32,6 +32,9 @@ pub struct EngineParams {
     /// Coulomb friction coefficient μ_f of broken pairs in contact. Default 0.3 (the reference
     /// code's examples; not in the paper).
     pub friction: f64,
+    /// Factor on the relative-rotation stiffness of mca-model.md §4 (S0 Eq. 14's own coefficient
+    /// is unreadable). Default 1; 0 switches the moment off (a study knob for Open point 2).
+    pub rotation_stiffness_factor: f64,
     /// Fracture criterion. Default Mises (S0).
     pub fracture: Fracture,
     /// Worker threads of the simulation's own rayon pool (≥ 1). Default 1. Results are
@@ -47,6 +50,7 @@ impl Default for EngineParams {
             predictor: Predictor::TwoPass,
             surface_rule: SurfaceRule::FaceArea,
             friction: 0.3,
+            rotation_stiffness_factor: 1.0,
             fracture: Fracture::default(),
             threads: 1,
         }
@@ -147,6 +151,10 @@ impl Simulation {
             params.predictor,
             params.fracture,
         );
+        let constants = StepConstants {
+            rotation: crate::law::RotationLaw::scaled(material, params.rotation_stiffness_factor),
+            ..constants
+        };
         let chunks = state.n_automata().div_ceil(AUTOMATON_CHUNK);
         Ok(Simulation {
             state,

@@ -13,8 +13,13 @@ pub struct RotationLaw {
 
 impl RotationLaw {
     pub fn new(material: &Material) -> RotationLaw {
+        RotationLaw::scaled(material, 1.0)
+    }
+
+    /// The law with its stiffness multiplied by `factor` (0 switches it off).
+    pub fn scaled(material: &Material, factor: f64) -> RotationLaw {
         RotationLaw {
-            half_g: 0.5 * material.shear_modulus(),
+            half_g: 0.5 * material.shear_modulus() * factor,
         }
     }
 
