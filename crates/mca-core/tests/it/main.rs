@@ -7,4 +7,5 @@ mod determinism;
 mod elasticity;
 mod helpers;
 mod properties;
+mod surface;
 mod two_automata;

@@ -1,0 +1,133 @@
+//! The face-area surface rule against the exact homogeneous state (docs/model.md "Free
+//! surfaces"): in a uniaxial stress state σ_zz the face automata's homogenised tensor is exact,
+//! and the load carried across a lattice plane misses only the edge lines' share.
+
+use mca_core::{EngineParams, Simulation, State, SurfaceRule};
+
+use crate::helpers::{fcc, zro2_elastic};
+
+/// Puts every pair into the exact homogeneous state of `sigma` (p = n·σ·n, τ = σn − p n) and every
+/// automaton's mean stress to its rule's mean of those pair stresses, so that one step changes
+/// nothing but recomputes the tensors.
+fn impose(sim: &mut Simulation, sigma: [[f64; 3]; 3]) {
+    let st: &mut State = sim.state_mut();
+    let np = st.n_pairs();
+    for p in 0..np {
+        let n = st.pairs.direction[p];
+        let sn = [0, 1, 2].map(|a| (0..3).map(|b| sigma[a][b] * n[b]).sum::<f64>());
+        let pn = sn[0] * n[0] + sn[1] * n[1] + sn[2] * n[2];
+        st.pairs.normal_stress[p] = pn;
+        st.pairs.shear_stress[p] = [0, 1, 2].map(|a| sn[a] - pn * n[a]);
+    }
+    let r = st.radius;
+    let n = st.n_automata();
+    let mut mean = vec![0.0; n];
+    for p in 0..np {
+        let c = r * st.pairs.area[p] * st.pairs.normal_stress[p];
+        mean[st.pairs.first[p] as usize] += c;
+        mean[st.pairs.second[p] as usize] += c;
+    }
+    for a in 0..n {
+        st.automata.mean_stress[a] = mean[a] / (3.0 * st.automata.volume[a]);
+        st.automata.mean_stress_prev[a] = st.automata.mean_stress[a];
+    }
+}
+
+#[test]
+fn face_area_rule_is_exact_on_faces_in_uniaxial_stress() {
+    let sample = fcc(6.0, 8.0, 0.0, 1);
+    let e = sample.extent;
+    let sigma_zz = 1e8;
+    let sigma = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, sigma_zz]];
+    for (rule, exact) in [(SurfaceRule::FaceArea, true), (SurfaceRule::Plain, false)] {
+        let mut sim = Simulation::new(
+            &sample,
+            &zro2_elastic(),
+            &EngineParams {
+                surface_rule: rule,
+                ..EngineParams::default()
+            },
+        )
+        .unwrap();
+        impose(&mut sim, sigma);
+        sim.step().unwrap();
+        let st = sim.state();
+        let mut checked = 0;
+        for a in 0..st.n_automata() {
+            let l = sample.lattice[a];
+            let on_x_face = l[0] == 0 || l[0] == e[0] - 1;
+            let on_y_face = l[1] == 0 || l[1] == e[1] - 1;
+            let inside_z = l[2] >= 2 && l[2] <= e[2] - 3;
+            if on_x_face == on_y_face || !inside_z {
+                continue; // not a face (edge, bulk) or next to an end layer
+            }
+            let s = st.automata.stress[a];
+            let err = (s[2] - sigma_zz).abs() / sigma_zz;
+            if exact {
+                // the one step moves nothing measurably (faces are in equilibrium): 1e-9
+                assert!(
+                    err < 1e-9,
+                    "{rule:?}: face automaton {a}: σzz = {} ({err:e})",
+                    s[2]
+                );
+                for k in [0, 1, 3, 4, 5] {
+                    assert!(
+                        s[k].abs() < 1e-9 * sigma_zz,
+                        "{rule:?}: automaton {a} component {k} = {}",
+                        s[k]
+                    );
+                }
+            } else {
+                // the plain rule gives 3/4 of σzz on a (100) face
+                assert!(
+                    (s[2] / sigma_zz - 0.75).abs() < 1e-6,
+                    "plain face: {}",
+                    s[2] / sigma_zz
+                );
+            }
+            checked += 1;
+        }
+        assert!(checked > 50, "{checked}");
+    }
+}
+
+/// The load across a (001) lattice plane in the exact uniaxial state: the plain rule transmits
+/// (1 − 1/(2n)) of σ·N_layer d² (surface-study.md), the face-area rule (1 − 1/(4n²)) (only the
+/// four edge lines keep a deficit, half a bond each per layer).
+#[test]
+fn load_across_a_plane_misses_only_the_edges() {
+    let sample = fcc(6.0, 8.0, 0.0, 1);
+    let n_cells = sample.extent[0] as f64 / 2.0;
+    let d = sample.brick.diameter_m;
+    let n_layer = sample.lattice.iter().filter(|l| l[2] == 0).count() as f64;
+    let k_mid = sample.extent[2] / 2;
+    for (rule, expect) in [
+        (SurfaceRule::Plain, 1.0 - 1.0 / (2.0 * n_cells)),
+        (SurfaceRule::FaceArea, 1.0 - 1.0 / (4.0 * n_cells * n_cells)),
+    ] {
+        let sim = Simulation::new(
+            &sample,
+            &zro2_elastic(),
+            &EngineParams {
+                surface_rule: rule,
+                ..EngineParams::default()
+            },
+        )
+        .unwrap();
+        let st = sim.state();
+        // σ_zz = 1: a crossing pair carries S (σ·n)_z = S n_z
+        let mut load = 0.0;
+        for p in 0..st.n_pairs() {
+            let (i, j) = (st.pairs.first[p] as usize, st.pairs.second[p] as usize);
+            let (zi, zj) = (sample.lattice[i][2], sample.lattice[j][2]);
+            if zi.min(zj) == k_mid && zi.max(zj) == k_mid + 1 {
+                load += st.pairs.area[p] * st.pairs.direction[p][2].abs();
+            }
+        }
+        let ratio = load / (n_layer * d * d);
+        assert!(
+            (ratio - expect).abs() < 1e-12,
+            "{rule:?}: {ratio} vs {expect}"
+        );
+    }
+}
