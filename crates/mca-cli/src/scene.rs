@@ -82,6 +82,7 @@ pub struct EngineSection {
     pub predictor: Option<String>,
     pub surface_rule: Option<String>,
     pub friction: Option<f64>,
+    pub rotation_stiffness_factor: Option<f64>,
     /// 0 or absent: all available cores.
     pub threads: Option<usize>,
 }
@@ -152,7 +153,7 @@ impl ResolvedRun {
         if let Some(name) = &e.predictor {
             engine.predictor = Predictor::from_name(name).ok_or_else(|| {
                 input_error(format!(
-                    "engine.predictor = \"{name}\" is unknown: allowed values are \"two-pass\", \"lagged\""
+                    "engine.predictor = \"{name}\" is unknown: allowed values are \"two-pass\", \"four-pass\", \"lagged\""
                 ))
             })?;
         }
@@ -165,6 +166,9 @@ impl ResolvedRun {
         }
         if let Some(v) = e.friction {
             engine.friction = v;
+        }
+        if let Some(v) = e.rotation_stiffness_factor {
+            engine.rotation_stiffness_factor = v;
         }
         engine.threads = match e.threads {
             None | Some(0) => std::thread::available_parallelism().map_or(1, |n| n.get()),

@@ -1,0 +1,316 @@
+//! What the reproductions share: presets (`configs/repro/*.toml`), running a porosity sweep
+//! through `mca_cli::sweep`, per-porosity statistics, fits with mca-fit, and the report's
+//! provenance (git revision, machine, threads, wall time).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use mca_cli::scene::Scene;
+use mca_cli::sweep::{RunSpec, SweepOptions, run_sweep};
+use mca_fit::{FitOptions, FitReport, Law, LawKind};
+use serde::Deserialize;
+use serde_json::Value;
+
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask sits in the workspace")
+        .to_path_buf()
+}
+
+/// A representative sample size for porosities up to `max_porosity`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SizeRule {
+    pub max_porosity: f64,
+    pub base: f64,
+    pub height: f64,
+}
+
+/// A porosity-sweep preset.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Preset {
+    pub description: String,
+    pub porosities: Vec<f64>,
+    pub seeds: Vec<u64>,
+    pub sizes: Vec<SizeRule>,
+    /// The base scene (same sections as a scene file).
+    pub scene: toml::Table,
+}
+
+impl Preset {
+    pub fn load(figure: &str, preset: &str) -> Result<(Preset, PathBuf)> {
+        let path = workspace_root()
+            .join("configs/repro")
+            .join(format!("{figure}-{preset}.toml"));
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "preset `{preset}` of {figure}: cannot read {}",
+                path.display()
+            )
+        })?;
+        let p: Preset =
+            toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        if p.sizes.is_empty() || p.seeds.is_empty() || p.porosities.is_empty() {
+            bail!(
+                "{}: porosities, seeds and sizes must be non-empty",
+                path.display()
+            );
+        }
+        Ok((p, path))
+    }
+
+    pub fn size_for(&self, porosity: f64) -> &SizeRule {
+        self.sizes
+            .iter()
+            .find(|s| porosity <= s.max_porosity + 1e-12)
+            .unwrap_or(self.sizes.last().expect("non-empty"))
+    }
+
+    pub fn base_scene(&self) -> Result<Scene> {
+        Scene::parse(&toml::to_string(&self.scene)?, "preset".into())
+    }
+
+    /// The runs: for each porosity and seed one run at its representative size, plus one solid
+    /// run per distinct size (the E0 / σ0 of that size; all seeds of a solid brick coincide).
+    pub fn runs(&self) -> Vec<RunSpec> {
+        let mut runs = Vec::new();
+        let mut sizes: Vec<(f64, f64)> = Vec::new();
+        for &c in &self.porosities {
+            let s = self.size_for(c);
+            if !sizes.contains(&(s.base, s.height)) {
+                sizes.push((s.base, s.height));
+            }
+        }
+        for &(base, height) in &sizes {
+            runs.push(RunSpec {
+                id: format!("solid_b{base}"),
+                sets: vec![
+                    format!("sample.base={base}"),
+                    format!("sample.height={height}"),
+                    "sample.porosity=0".into(),
+                ],
+            });
+        }
+        for &c in &self.porosities {
+            if c == 0.0 {
+                continue;
+            }
+            let s = self.size_for(c);
+            for &seed in &self.seeds {
+                runs.push(RunSpec {
+                    id: format!("c{:03}_b{}_s{seed}", (c * 1000.0).round() as u32, s.base),
+                    sets: vec![
+                        format!("sample.base={}", s.base),
+                        format!("sample.height={}", s.height),
+                        format!("sample.porosity={c}"),
+                        format!("sample.seed={seed}"),
+                    ],
+                });
+            }
+        }
+        runs
+    }
+}
+
+/// Runs a preset's sweep into `out`, returns its results and the wall time of this call.
+pub fn sweep(preset: &Preset, out: &Path, parallel: usize) -> Result<(Vec<Value>, f64)> {
+    let start = std::time::Instant::now();
+    let base = preset.base_scene()?;
+    let runs = preset.runs();
+    let options = SweepOptions {
+        parallel_runs: parallel,
+        threads_per_run: 1,
+        progress: true,
+    };
+    eprintln!(
+        "{} runs ({} cached) into {}",
+        runs.len(),
+        cached(out, &runs),
+        out.display()
+    );
+    let results = run_sweep(&base, &runs, out, &options)?;
+    Ok((results, start.elapsed().as_secs_f64()))
+}
+
+fn cached(out: &Path, runs: &[RunSpec]) -> usize {
+    runs.iter()
+        .filter(|r| mca_cli::sweep::result_path(out, &r.id).exists())
+        .count()
+}
+
+/// Per porosity: (C, mean, sd, n) of `value(result) / reference(size of result)`.
+pub fn relative_by_porosity(results: &[Value], key: &str) -> Vec<(f64, f64, f64, usize)> {
+    let mut reference: BTreeMap<String, f64> = BTreeMap::new();
+    for r in results
+        .iter()
+        .filter(|r| r["complete"] == true && r["porosity"].as_f64() == Some(0.0))
+    {
+        if let Some(v) = r[key].as_f64() {
+            reference.insert(size_key(r), v);
+        }
+    }
+    let mut groups: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    for r in results.iter().filter(|r| r["complete"] == true) {
+        let (Some(c), Some(v)) = (r["sample"]["porosity_target"].as_f64(), r[key].as_f64()) else {
+            continue;
+        };
+        let Some(v0) = reference.get(&size_key(r)) else {
+            continue;
+        };
+        groups
+            .entry((c * 1e6).round() as u64)
+            .or_default()
+            .push(v / v0);
+    }
+    groups
+        .into_iter()
+        .map(|(c, v)| {
+            let n = v.len();
+            let mean = v.iter().sum::<f64>() / n as f64;
+            let sd = if n > 1 {
+                (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+            } else {
+                0.0
+            };
+            (c as f64 / 1e6, mean, sd, n)
+        })
+        .collect()
+}
+
+fn size_key(r: &Value) -> String {
+    format!("{}x{}", r["sample"]["base"], r["sample"]["height"])
+}
+
+/// Fits a normalised law (y0 = 1) to the means whose porosity lies in [lo, hi].
+pub fn fit_law(
+    kind: LawKind,
+    points: &[(f64, f64, f64, usize)],
+    lo: f64,
+    hi: f64,
+    log: bool,
+) -> Result<FitReport> {
+    let sel: Vec<_> = points
+        .iter()
+        .filter(|p| p.0 >= lo - 1e-12 && p.0 <= hi + 1e-12 && p.1 > 0.0)
+        .collect();
+    let x: Vec<f64> = sel.iter().map(|p| p.0).collect();
+    let y: Vec<f64> = sel.iter().map(|p| p.1).collect();
+    let options = FitOptions {
+        log_space: log,
+        ..FitOptions::default()
+    };
+    Law::normalised(kind)
+        .fit(&x, &y, None, &options)
+        .with_context(|| format!("fitting {} over C in [{lo}, {hi}]", kind.name()))
+}
+
+/// Evaluates a normalised law with the parameters of a report.
+pub fn eval_law(kind: LawKind, p: &[f64], c: f64) -> f64 {
+    match kind {
+        LawKind::Power => (1.0 - c / p[0]).powf(p[1]),
+        LawKind::ShiftedPower => p[0] * (1.0 - c / p[1]).powf(p[2]),
+        LawKind::Exp => (-p[0] * c).exp(),
+        LawKind::Eq17 => (1.0 - c / p[0]).powf(p[1]) / (1.0 + c / p[2]).powf(p[3]),
+    }
+}
+
+/// A row of the report table: parameter · paper · ours ± stderr · ratio.
+pub fn table_rows(fit: &FitReport, paper: &[(&str, f64)]) -> String {
+    let mut s = String::new();
+    for (name, paper_value) in paper {
+        if let Some(k) = fit.names.iter().position(|n| n == name) {
+            s.push_str(&format!(
+                "| {name} | {paper_value} | {:.4} ± {:.4} | {:.3} |\n",
+                fit.params[k],
+                fit.stderr[k],
+                fit.params[k] / paper_value
+            ));
+        }
+    }
+    s
+}
+
+pub fn fit_json(fit: &FitReport) -> Value {
+    let params: serde_json::Map<String, Value> = fit
+        .names
+        .iter()
+        .zip(&fit.params)
+        .map(|(n, v)| (n.clone(), Value::from(*v)))
+        .collect();
+    let stderr: serde_json::Map<String, Value> = fit
+        .names
+        .iter()
+        .zip(&fit.stderr)
+        .map(|(n, v)| (n.clone(), Value::from(*v)))
+        .collect();
+    serde_json::json!({
+        "params": params, "stderr": stderr, "rss": fit.rss, "n_points": fit.n_points,
+        "converged": fit.converged, "reason": format!("{:?}", fit.reason), "log_space": fit.log_space,
+    })
+}
+
+/// Provenance for reports: git revision, machine, cores.
+pub fn provenance() -> String {
+    let git = std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .current_dir(workspace_root())
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into());
+    let dirty = std::process::Command::new("git")
+        .args(["status", "--porcelain", "--untracked-files=no"])
+        .current_dir(workspace_root())
+        .output()
+        .map(|o| !o.stdout.is_empty())
+        .unwrap_or(false);
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!(
+        "git {git}{}, {cpu}, {cores} cores",
+        if dirty {
+            " (with uncommitted changes)"
+        } else {
+            ""
+        }
+    )
+}
+
+/// Writes `data.csv` of per-run results with the fields the figures use.
+pub fn write_runs_csv(path: &Path, results: &[Value]) -> Result<()> {
+    mca_cli::sweep::write_aggregate(
+        path,
+        results,
+        &[
+            "sample.porosity_target",
+            "porosity",
+            "sample.base",
+            "sample.height",
+            "seed",
+            "n_automata",
+            "e_eff_pa",
+            "nu_eff",
+            "strength_pa",
+            "strain_at_peak",
+            "broken_pairs",
+            "steps",
+            "wall_s",
+            "sample.pore_clusters.spanning_x",
+            "sample.pore_clusters.spanning_y",
+            "sample.pore_clusters.spanning_fraction",
+            "sample.pore_clusters.closed_fraction",
+            "complete",
+        ],
+    )
+}

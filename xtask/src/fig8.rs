@@ -1,0 +1,95 @@
+//! `cargo xtask reproduce-fig8`: loading diagrams σ(ε) of samples with porosity 0, 10, …, 50 %
+//! (the paper's Fig. 8), from one seed per porosity, with E_eff, strength and the post-peak
+//! behaviour of each in the report.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use crate::common::{self, Preset};
+use crate::plot::{Figure, PALETTE, Series, save};
+
+pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
+    let (preset, preset_path) = Preset::load("fig8", preset_name)?;
+    std::fs::create_dir_all(out)?;
+    let (results, wall) = common::sweep(&preset, out, parallel)?;
+    common::write_runs_csv(&out.join("data.csv"), &results)?;
+    let mut series = Vec::new();
+    let mut md = String::new();
+    writeln!(md, "# Fig. 8 reproduction: loading diagrams\n")?;
+    writeln!(
+        md,
+        "Preset `{preset_name}` (`configs/repro/{}`): {}\n",
+        preset_path
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy(),
+        preset.description
+    )?;
+    writeln!(
+        md,
+        "{} runs; sweep wall time {wall:.0} s; {}.\n",
+        results.len(),
+        common::provenance()
+    )?;
+    writeln!(
+        md,
+        "| C | E_eff (GPa) | strength (MPa) | strain at peak (%) | final stress / peak | broken pairs | stop |\n| --- | --- | --- | --- | --- | --- | --- |"
+    )?;
+    let mut sorted: Vec<_> = results.iter().filter(|r| r["complete"] == true).collect();
+    sorted.sort_by(|a, b| {
+        a["porosity"]
+            .as_f64()
+            .partial_cmp(&b["porosity"].as_f64())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    for (k, r) in sorted.iter().enumerate() {
+        let id = r["run_id"].as_str().unwrap_or_default();
+        let csv_path = out.join("runs").join(format!("{id}.csv"));
+        let text = std::fs::read_to_string(&csv_path)
+            .with_context(|| format!("reading {}", csv_path.display()))?;
+        let rows: Vec<(f64, f64)> = text
+            .lines()
+            .skip(1)
+            .filter_map(|l| {
+                let mut f = l.split(',');
+                let strain: f64 = f.nth(2)?.parse().ok()?;
+                let stress: f64 = f.next()?.parse().ok()?;
+                Some((100.0 * strain, stress / 1e6))
+            })
+            .collect();
+        let c = r["sample"]["porosity_target"].as_f64().unwrap_or(0.0);
+        let last = rows.last().map_or(f64::NAN, |p| p.1);
+        let peak = r["strength_pa"].as_f64().unwrap_or(f64::NAN) / 1e6;
+        writeln!(
+            md,
+            "| {c:.2} | {:.2} | {peak:.0} | {:.3} | {:.2} | {} | {} |",
+            r["e_eff_pa"].as_f64().unwrap_or(f64::NAN) / 1e9,
+            100.0 * r["strain_at_peak"].as_f64().unwrap_or(f64::NAN),
+            last / peak,
+            r["broken_pairs"],
+            r["stop_reason"].as_str().unwrap_or("")
+        )?;
+        let mut s = Series::markers(
+            format!("C = {:.0} %", 100.0 * c),
+            rows.into_iter().map(|(x, y)| (x, y, 0.0)).collect(),
+            PALETTE[k % PALETTE.len()],
+        );
+        s.line = true;
+        series.push(s);
+    }
+    save(
+        &Figure {
+            title: format!("Fig. 8: loading diagrams ({preset_name} preset)"),
+            x_label: "strain ε (%)".into(),
+            y_label: "stress σ (MPa)".into(),
+            series,
+        },
+        &out.join("fig8"),
+    )?;
+    writeln!(md, "\n![Fig. 8](fig8.png)")?;
+    std::fs::write(out.join("report.md"), md)?;
+    eprintln!("wrote {}", out.join("report.md").display());
+    Ok(())
+}

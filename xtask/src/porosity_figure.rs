@@ -1,0 +1,281 @@
+//! Porosity figures: `cargo xtask reproduce-fig9` (log E/E0 against porosity C, with the Eq. 15
+//! fit over C ≤ 50 %, the exponential over C ≤ 20 %, the Eq. 16 fit over 20–65 %) and
+//! `reproduce-fig10` (the same for strength, with Eq. 15 over all C, Eq. 16 over 20–65 % and
+//! Eq. 17 over 0–25 %), each with the change-point estimate C* and the paper's parameters.
+//!
+//! The reference (E0, σ0) is the value of the solid brick of the same size from the same
+//! preset, so that the remaining size effect of small samples cancels in the ratio.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::Result;
+use mca_fit::{FitOptions, FitReport, Law, LawKind, fit_change_point};
+use serde_json::{Value, json};
+
+use crate::common::{self, Preset};
+use crate::plot::{Figure, PALETTE, Series, save};
+
+/// One fitted law of a figure: the law, its porosity range and the paper's parameters.
+pub struct LawFit {
+    pub key: &'static str,
+    pub label: &'static str,
+    pub kind: LawKind,
+    pub range: (f64, f64),
+    pub paper: &'static [(&'static str, f64)],
+}
+
+/// What a porosity figure plots.
+pub struct FigureSpec {
+    pub figure: &'static str,
+    pub title: &'static str,
+    /// Summary field of a run: "e_eff_pa" or "strength_pa".
+    pub field: &'static str,
+    pub symbol: &'static str,
+    pub laws: &'static [LawFit],
+}
+
+pub const FIG9: FigureSpec = FigureSpec {
+    figure: "fig9",
+    title: "Fig. 9: modulus against porosity",
+    field: "e_eff_pa",
+    symbol: "E/E0",
+    laws: &[
+        LawFit {
+            key: "power_c_le_0.5",
+            label: "Eq. 15, C ≤ 0.5",
+            kind: LawKind::Power,
+            range: (0.0, 0.5),
+            paper: &[("Cmax", 0.7213), ("m", 1.9026)],
+        },
+        LawFit {
+            key: "exp_c_le_0.2",
+            label: "exponential, C ≤ 0.2",
+            kind: LawKind::Exp,
+            range: (0.0, 0.2),
+            paper: &[("m", 3.0872)],
+        },
+        LawFit {
+            key: "shifted_power_0.2_0.65",
+            label: "Eq. 16, 0.2–0.65",
+            kind: LawKind::ShiftedPower,
+            range: (0.2, 0.65),
+            paper: &[("EP", 0.9472), ("Cmax", 0.6761), ("m", 1.6292)],
+        },
+    ],
+};
+
+pub const FIG10: FigureSpec = FigureSpec {
+    figure: "fig10",
+    title: "Fig. 10: strength against porosity",
+    field: "strength_pa",
+    symbol: "σ/σ0",
+    laws: &[
+        LawFit {
+            key: "power_all",
+            label: "Eq. 15, all C",
+            kind: LawKind::Power,
+            range: (0.0, 1.0),
+            paper: &[("Cmax", 0.7277), ("m", 1.9156)],
+        },
+        LawFit {
+            key: "shifted_power_0.2_0.65",
+            label: "Eq. 16, 0.2–0.65",
+            kind: LawKind::ShiftedPower,
+            range: (0.2, 0.65),
+            paper: &[("EP", 0.9522), ("Cmax", 0.6528), ("m", 1.5161)],
+        },
+        LawFit {
+            key: "eq17_c_le_0.25",
+            label: "Eq. 17, C ≤ 0.25",
+            kind: LawKind::Eq17,
+            range: (0.0, 0.25),
+            paper: &[
+                ("Cmax", 0.3481),
+                ("m", 4.8947),
+                ("C1", 0.4018),
+                ("n", 0.6903),
+            ],
+        },
+    ],
+};
+
+/// The fitted laws of a figure, in the order of `spec.laws` (None where a fit failed).
+pub struct Outcome {
+    pub points: Vec<(f64, f64, f64, usize)>,
+    pub fits: Vec<Option<FitReport>>,
+}
+
+pub fn run(spec: &FigureSpec, preset_name: &str, out: &Path, parallel: usize) -> Result<Outcome> {
+    let (preset, preset_path) = Preset::load(spec.figure, preset_name)?;
+    std::fs::create_dir_all(out)?;
+    let (results, wall) = common::sweep(&preset, out, parallel)?;
+    common::write_runs_csv(&out.join("data.csv"), &results)?;
+    let points = common::relative_by_porosity(&results, spec.field);
+    let max_c = points.iter().map(|p| p.0).fold(0.0, f64::max);
+
+    let mut fits = Vec::new();
+    let mut fit_failures = Vec::new();
+    for law in spec.laws {
+        match common::fit_law(law.kind, &points, law.range.0, law.range.1, true) {
+            Ok(f) => fits.push(Some(f)),
+            Err(e) => {
+                fit_failures.push(format!("{}: {e:#}", law.label));
+                fits.push(None);
+            }
+        }
+    }
+    let x: Vec<f64> = points.iter().map(|p| p.0).collect();
+    let y: Vec<f64> = points.iter().map(|p| p.1).collect();
+    let change = fit_change_point(
+        &Law::normalised(LawKind::Power),
+        &Law::normalised(LawKind::ShiftedPower),
+        &x,
+        &y,
+        None,
+        &FitOptions {
+            log_space: true,
+            ..FitOptions::default()
+        },
+    )
+    .ok();
+
+    let mut fits_json = serde_json::Map::new();
+    for (law, fit) in spec.laws.iter().zip(&fits) {
+        let paper: serde_json::Map<String, Value> = law
+            .paper
+            .iter()
+            .map(|(n, v)| (n.to_string(), json!(v)))
+            .collect();
+        fits_json.insert(
+            law.key.into(),
+            json!({"law": law.kind.name(), "range": [law.range.0, law.range.1], "ours": fit.as_ref().map(common::fit_json), "paper": paper}),
+        );
+    }
+    let json = json!({
+        "figure": spec.figure,
+        "quantity": spec.symbol,
+        "preset": preset_name,
+        "normalisation": "reference = the solid brick of the same size (same preset)",
+        "log_space": true,
+        "fits": fits_json,
+        "fit_failures": fit_failures,
+        "change_point": change.as_ref().map(|c| json!({"below": "power", "above": "shifted-power",
+            "c_star": c.c_star, "c_star_stderr": c.c_star_stderr, "interval": [c.interval.0, c.interval.1]})),
+        "points": points.iter().map(|p| json!({"porosity": p.0, "mean": p.1, "sd": p.2, "n": p.3})).collect::<Vec<_>>(),
+        "sweep_wall_s": wall,
+    });
+    std::fs::write(out.join("fits.json"), serde_json::to_string_pretty(&json)?)?;
+
+    let ln = |v: f64| v.ln();
+    let mut series = vec![Series::markers(
+        "MCA (mean ± sd over seeds)",
+        points
+            .iter()
+            .map(|p| {
+                (
+                    p.0,
+                    ln(p.1),
+                    if p.1 > p.2 {
+                        ln(p.1) - ln(p.1 - p.2)
+                    } else {
+                        0.0
+                    },
+                )
+            })
+            .collect(),
+        PALETTE[0],
+    )];
+    for (k, (law, fit)) in spec.laws.iter().zip(&fits).enumerate() {
+        if let Some(f) = fit {
+            let (kind, p) = (law.kind, f.params.clone());
+            let hi = law.range.1.min(max_c);
+            series.push(Series::curve(
+                format!("{} fit", law.label),
+                move |c| ln(common::eval_law(kind, &p, c)),
+                law.range.0,
+                hi,
+                PALETTE[1 + k % 5],
+            ));
+        }
+    }
+    let first = &spec.laws[0];
+    let paper: Vec<f64> = first.paper.iter().map(|p| p.1).collect();
+    let kind = first.kind;
+    series.push(
+        Series::curve(
+            format!("paper {}", first.label),
+            move |c| ln(common::eval_law(kind, &paper, c)),
+            0.0,
+            max_c,
+            PALETTE[4],
+        )
+        .dashed(),
+    );
+    save(
+        &Figure {
+            title: format!("{} ({preset_name} preset)", spec.title),
+            x_label: "porosity C".into(),
+            y_label: format!("ln({})", spec.symbol),
+            series,
+        },
+        &out.join(spec.figure),
+    )?;
+
+    let mut md = String::new();
+    writeln!(md, "# {} reproduction\n", spec.title)?;
+    writeln!(
+        md,
+        "Preset `{preset_name}` (`configs/repro/{}`): {}\n",
+        preset_path
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy(),
+        preset.description
+    )?;
+    writeln!(
+        md,
+        "Seeds {:?}; {} runs; sweep wall time {wall:.0} s (runs already on disk are not redone); {}.\n",
+        preset.seeds,
+        results.len(),
+        common::provenance()
+    )?;
+    writeln!(
+        md,
+        "Solver: explicit dynamics (mca-core). Reference = the solid brick of the same size. Fits of the means in log space (the paper plots log {}).\n",
+        spec.symbol
+    )?;
+    writeln!(
+        md,
+        "| parameter | paper | ours ± stderr | ratio |\n| --- | --- | --- | --- |"
+    )?;
+    for (law, fit) in spec.laws.iter().zip(&fits) {
+        writeln!(md, "| **{}** | | | |", law.label)?;
+        match fit {
+            Some(f) => md.push_str(&common::table_rows(f, law.paper)),
+            None => md.push_str("| (fit failed, see fits.json) | | | |\n"),
+        }
+    }
+    if let Some(c) = &change {
+        writeln!(
+            md,
+            "| **change point C*** (Eq. 15 below, Eq. 16 above) | ≈ 0.20 (fcc site percolation 0.1992) | {:.3} ± {:.3} | {:.3} |",
+            c.c_star,
+            c.c_star_stderr,
+            c.c_star / 0.19923517
+        )?;
+    }
+    writeln!(
+        md,
+        "\n## Points\n\n| C | {} mean | sd | n |\n| --- | --- | --- | --- |",
+        spec.symbol
+    )?;
+    for p in &points {
+        writeln!(md, "| {:.3} | {:.4} | {:.4} | {} |", p.0, p.1, p.2, p.3)?;
+    }
+    md.push_str(&crate::percolation_table(&results));
+    writeln!(md, "\n![{}]({}.png)", spec.title, spec.figure)?;
+    std::fs::write(out.join("report.md"), md)?;
+    eprintln!("wrote {}", out.join("report.md").display());
+    Ok(Outcome { points, fits })
+}
