@@ -153,6 +153,29 @@ pub fn percolation_table(results: &[Value]) -> String {
 #[cfg(test)]
 mod tests {
     #[test]
+    fn every_preset_parses_and_resolves() {
+        let dir = super::common::workspace_root().join("configs/repro");
+        let mut seen = 0;
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+            let Some(stem) = name.strip_suffix(".toml") else {
+                continue;
+            };
+            let (figure, preset) = stem.split_once('-').unwrap();
+            let (p, _) = super::common::Preset::load(figure, preset).unwrap();
+            let base = p.base_scene().unwrap();
+            for run in p.runs() {
+                let mut scene = base.clone();
+                scene.apply_sets(&run.sets).unwrap();
+                mca_cli::scene::ResolvedRun::from_scene(&scene)
+                    .unwrap_or_else(|e| panic!("{name} {}: {e:#}", run.id));
+            }
+            seen += 1;
+        }
+        assert!(seen >= 4);
+    }
+
+    #[test]
     fn fig9_smoke_preset_writes_every_output() {
         let out = std::env::temp_dir().join(format!("mca-xtask-fig9-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);

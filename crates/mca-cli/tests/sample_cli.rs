@@ -4,11 +4,18 @@
 use std::process::{Command, Output};
 
 fn mca(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mca")).args(args).output().expect("run mca")
+    Command::new(env!("CARGO_BIN_EXE_mca"))
+        .args(args)
+        .output()
+        .expect("run mca")
 }
 
 fn json(out: &Output) -> serde_json::Value {
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
 }
 
@@ -24,8 +31,22 @@ fn default_scene_builds() {
 
 #[test]
 fn set_overrides_a_key_and_same_seed_is_identical() {
-    let a = mca(&["sample", "--set", "sample.porosity=0.3", "--set", "sample.seed=9", "--json"]);
-    let b = mca(&["sample", "--set", "sample.porosity=0.3", "--set", "sample.seed=9", "--json"]);
+    let a = mca(&[
+        "sample",
+        "--set",
+        "sample.porosity=0.3",
+        "--set",
+        "sample.seed=9",
+        "--json",
+    ]);
+    let b = mca(&[
+        "sample",
+        "--set",
+        "sample.porosity=0.3",
+        "--set",
+        "sample.seed=9",
+        "--json",
+    ]);
     assert_eq!(a.stdout, b.stdout);
     let v = json(&a);
     assert!((v["porosity"].as_f64().unwrap() - 0.3).abs() < 1.0 / v["n_sites"].as_f64().unwrap());
@@ -49,7 +70,10 @@ fn assert_input_error(args: &[&str], names: &str) {
 
 #[test]
 fn bad_input_is_one_line_naming_the_key_with_exit_2() {
-    assert_input_error(&["sample", "--set", "sample.porosity=1.5"], "sample.porosity");
+    assert_input_error(
+        &["sample", "--set", "sample.porosity=1.5"],
+        "sample.porosity",
+    );
     assert_input_error(&["sample", "--set", "sample.porosity=-0.1"], "[0, 1)");
     assert_input_error(&["sample", "--set", "sample.base=1"], "sample.base");
     assert_input_error(&["sample", "--set", "sample.base=ten"], "sample.base");
@@ -57,7 +81,10 @@ fn bad_input_is_one_line_naming_the_key_with_exit_2() {
     assert_input_error(&["sample", "--set", "sample.packing=hcp"], "sample.packing");
     assert_input_error(&["sample", "--set", "samples.base=3"], "samples");
     assert_input_error(&["sample", "--set", "nokey"], "nokey");
-    assert_input_error(&["sample", "/nonexistent/scene.toml"], "/nonexistent/scene.toml");
+    assert_input_error(
+        &["sample", "/nonexistent/scene.toml"],
+        "/nonexistent/scene.toml",
+    );
     let dir = std::env::temp_dir().join(format!("mca-sample-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.toml");
