@@ -165,4 +165,9 @@ fn bad_scene_values_are_refused_before_anything_is_written() {
     assert_input_error(&["loading.max_strain=0"], "loading.max_strain");
     assert_input_error(&["fracture.criterion=tresca"], "fracture.criterion");
     assert_input_error(&["engine.dt_s=1e-6"], "engine.dt_s");
+    assert_input_error(
+        &["engine.rotation_stiffness_factor=-1"],
+        "engine.rotation_stiffness_factor",
+    );
+    assert_input_error(&["engine.friction=-0.1"], "engine.friction");
 }

@@ -66,6 +66,12 @@ impl EngineParams {
             "must be >= 0",
         )?;
         check(
+            "engine.rotation_stiffness_factor",
+            self.rotation_stiffness_factor,
+            self.rotation_stiffness_factor >= 0.0,
+            "must be >= 0",
+        )?;
+        check(
             "engine.threads",
             self.threads as f64,
             self.threads >= 1 && self.threads <= 1024,
