@@ -314,3 +314,9 @@ pub fn write_runs_csv(path: &Path, results: &[Value]) -> Result<()> {
         ],
     )
 }
+
+/// The sum of the runs' own wall times (what the results cost when computed, also when a
+/// rerun took them from disk).
+pub fn run_seconds(results: &[Value]) -> f64 {
+    results.iter().filter_map(|r| r["wall_s"].as_f64()).sum()
+}

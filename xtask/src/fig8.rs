@@ -29,8 +29,9 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     )?;
     writeln!(
         md,
-        "{} runs; sweep wall time {wall:.0} s; {}.\n",
+        "{} runs; sweep wall time {wall:.0} s (runs already on disk are not redone), sum of the runs' own wall times {:.0} s; {}.\n",
         results.len(),
+        common::run_seconds(&results),
         common::provenance()
     )?;
     writeln!(

@@ -235,9 +235,10 @@ pub fn run(spec: &FigureSpec, preset_name: &str, out: &Path, parallel: usize) ->
     )?;
     writeln!(
         md,
-        "Seeds {:?}; {} runs; sweep wall time {wall:.0} s (runs already on disk are not redone); {}.\n",
+        "Seeds {:?}; {} runs; sweep wall time {wall:.0} s (runs already on disk are not redone), sum of the runs' own wall times {:.0} s; {}.\n",
         preset.seeds,
         results.len(),
+        common::run_seconds(&results),
         common::provenance()
     )?;
     writeln!(

@@ -18,6 +18,7 @@ use serde_json::Value;
 use crate::commands::run::summary_json;
 use crate::commands::sample::build_sample;
 use crate::output::atomic::write_atomic;
+use crate::output::diagram;
 use crate::scene::{ResolvedRun, Scene};
 
 /// One run of a sweep: an id (file-name safe) and the `--set` overrides applied to the base scene.
@@ -168,21 +169,10 @@ fn run_one(run: &RunSpec, scene: &Scene, resolved: &ResolvedRun, dir: &Path) -> 
     summary["run_id"] = Value::String(run.id.clone());
     summary["overrides"] = serde_json::to_value(&run.sets)?;
     // the diagram first, so a result file never points at a missing diagram
-    let mut csv = String::from(
-        "step,time_s,strain,stress_pa,lateral_strain,kinetic_energy_j,elastic_energy_j,broken_pairs\n",
-    );
+    let mut csv = format!("{}\n", diagram::HEADER);
     for r in &rows.rows {
-        csv.push_str(&format!(
-            "{},{:e},{:e},{:e},{:e},{:e},{:e},{}\n",
-            r.step,
-            r.time_s,
-            r.strain,
-            r.stress_pa,
-            r.lateral_strain,
-            r.kinetic_energy_j,
-            r.elastic_energy_j,
-            r.broken_pairs
-        ));
+        csv.push_str(&diagram::row(r));
+        csv.push('\n');
     }
     write_atomic(
         &dir.join("runs").join(format!("{}.csv", run.id)),

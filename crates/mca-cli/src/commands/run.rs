@@ -26,6 +26,7 @@ use serde_json::{Value, json};
 use crate::commands::sample::{build_sample, sample_json};
 use crate::error::input_error;
 use crate::output::atomic::write_atomic;
+use crate::output::diagram;
 use crate::output::vtk::{VtkSnapshot, write_pvd, write_vtu};
 use crate::scene::{ResolvedRun, Scene};
 
@@ -155,10 +156,7 @@ impl RunObserver {
         let path = out.join("diagram.csv");
         let file = File::create(&path).with_context(|| format!("creating {}", path.display()))?;
         let mut csv = BufWriter::new(file);
-        writeln!(
-            csv,
-            "step,time_s,strain,stress_pa,lateral_strain,kinetic_energy_j,elastic_energy_j,broken_pairs"
-        )?;
+        writeln!(csv, "{}", diagram::HEADER)?;
         let bar = if std::io::stderr().is_terminal() {
             let bar = ProgressBar::new(1000);
             bar.set_style(
@@ -253,18 +251,7 @@ impl RunObserver {
 
 impl Observer for RunObserver {
     fn row(&mut self, r: &DiagramRow) {
-        let line = writeln!(
-            self.csv,
-            "{},{:e},{:e},{:e},{:e},{:e},{:e},{}",
-            r.step,
-            r.time_s,
-            r.strain,
-            r.stress_pa,
-            r.lateral_strain,
-            r.kinetic_energy_j,
-            r.elastic_energy_j,
-            r.broken_pairs
-        );
+        let line = writeln!(self.csv, "{}", diagram::row(r));
         if let Err(e) = line {
             self.io_error.get_or_insert(e);
         }

@@ -2,4 +2,5 @@
 //! summaries (JSON, written atomically), and VTK XML snapshots for ParaView.
 
 pub mod atomic;
+pub mod diagram;
 pub mod vtk;

@@ -1,0 +1,213 @@
+//! `cargo xtask reproduce-fig7`: the representative volume (the paper's Fig. 7). For porosities
+//! 10, 25 and 50 % and a range of base sizes, the deviation (E_i − E)/E of each sample from the
+//! mean of its size, in %, and the smallest size from which every sample stays within 5 %; for
+//! the solid, |E − E0|/E0 against the 3 % criterion.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use mca_cli::sweep::{RunSpec, SweepOptions, run_sweep};
+use serde::Deserialize;
+
+use crate::common;
+use crate::plot::{Figure, PALETTE, Series, save};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SizePreset {
+    description: String,
+    porosities: Vec<f64>,
+    seeds: Vec<u64>,
+    bases: Vec<f64>,
+    /// height = height_ratio × base
+    height_ratio: f64,
+    /// |deviation| criterion for porous samples, %, and |E − E0|/E0 for the solid, %.
+    porous_criterion_percent: f64,
+    solid_criterion_percent: f64,
+    scene: toml::Table,
+}
+
+pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
+    let path = common::workspace_root().join(format!("configs/repro/fig7-{preset_name}.toml"));
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let preset: SizePreset =
+        toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let base_scene =
+        mca_cli::scene::Scene::parse(&toml::to_string(&preset.scene)?, "preset".into())?;
+    let mut runs = Vec::new();
+    for &b in &preset.bases {
+        let h = (preset.height_ratio * b).round();
+        runs.push(RunSpec {
+            id: format!("solid_b{b}"),
+            sets: vec![
+                format!("sample.base={b}"),
+                format!("sample.height={h}"),
+                "sample.porosity=0".into(),
+            ],
+        });
+        for &c in &preset.porosities {
+            for &s in &preset.seeds {
+                runs.push(RunSpec {
+                    id: format!("c{:03}_b{b}_s{s}", (c * 1000.0).round() as u32),
+                    sets: vec![
+                        format!("sample.base={b}"),
+                        format!("sample.height={h}"),
+                        format!("sample.porosity={c}"),
+                        format!("sample.seed={s}"),
+                    ],
+                });
+            }
+        }
+    }
+    std::fs::create_dir_all(out)?;
+    let start = std::time::Instant::now();
+    let results = run_sweep(
+        &base_scene,
+        &runs,
+        out,
+        &SweepOptions {
+            parallel_runs: parallel,
+            threads_per_run: 1,
+            progress: true,
+        },
+    )?;
+    let wall = start.elapsed().as_secs_f64();
+    common::write_runs_csv(&out.join("data.csv"), &results)?;
+    let e0 = preset
+        .scene
+        .get("material")
+        .and_then(|m| m.get("young_modulus_pa"))
+        .and_then(|v| v.as_float())
+        .unwrap_or(f64::NAN);
+
+    // (porosity, base) → moduli of the seeds
+    let mut groups: BTreeMap<(u64, u64), Vec<f64>> = BTreeMap::new();
+    for r in results.iter().filter(|r| r["complete"] == true) {
+        let (Some(c), Some(b), Some(e)) = (
+            r["sample"]["porosity_target"].as_f64(),
+            r["sample"]["base"].as_f64(),
+            r["e_eff_pa"].as_f64(),
+        ) else {
+            continue;
+        };
+        groups
+            .entry(((c * 1e6).round() as u64, (b * 1e3).round() as u64))
+            .or_default()
+            .push(e);
+    }
+    let mut md = String::new();
+    writeln!(md, "# Fig. 7 reproduction: representative volume\n")?;
+    writeln!(
+        md,
+        "Preset `{preset_name}` (`configs/repro/fig7-{preset_name}.toml`): {}\n",
+        preset.description
+    )?;
+    writeln!(
+        md,
+        "{} runs; sweep wall time {wall:.0} s (runs already on disk are not redone), sum of the runs' own wall times {:.0} s; {}.\n",
+        results.len(),
+        common::run_seconds(&results),
+        common::provenance()
+    )?;
+    writeln!(
+        md,
+        "| C | base (d) | samples | mean E (GPa) | max \\|E_i − E\\|/E (%) | \\|E − E0\\|/E0 (%) |\n| --- | --- | --- | --- | --- | --- |"
+    )?;
+    let mut series: Vec<Series> = Vec::new();
+    let mut representative: BTreeMap<u64, Option<f64>> = BTreeMap::new();
+    for (k, c) in std::iter::once(0.0)
+        .chain(preset.porosities.iter().copied())
+        .enumerate()
+    {
+        let ck = (c * 1e6).round() as u64;
+        let mut pts = Vec::new();
+        let mut first_ok: Option<f64> = None;
+        let mut all_ok_from_here = true;
+        for &b in preset.bases.iter().rev() {
+            let Some(es) = groups.get(&(ck, (b * 1e3).round() as u64)) else {
+                continue;
+            };
+            let mean = es.iter().sum::<f64>() / es.len() as f64;
+            let max_dev = es
+                .iter()
+                .map(|e| 100.0 * (e - mean).abs() / mean)
+                .fold(0.0, f64::max);
+            let vs_e0 = 100.0 * (mean - e0).abs() / e0;
+            writeln!(
+                md,
+                "| {c:.2} | {b} | {} | {:.2} | {max_dev:.2} | {vs_e0:.2} |",
+                es.len(),
+                mean / 1e9
+            )?;
+            for e in es {
+                let y = if c == 0.0 {
+                    100.0 * (e - e0) / e0
+                } else {
+                    100.0 * (e - mean) / mean
+                };
+                pts.push((b, y, 0.0));
+            }
+            let ok = if c == 0.0 {
+                vs_e0 <= preset.solid_criterion_percent
+            } else {
+                max_dev <= preset.porous_criterion_percent
+            };
+            all_ok_from_here &= ok;
+            if all_ok_from_here {
+                first_ok = Some(b);
+            }
+        }
+        representative.insert(ck, first_ok);
+        let label = if c == 0.0 {
+            "solid: (E − E0)/E0".to_string()
+        } else {
+            format!("C = {:.0} %: (E_i − E)/E", 100.0 * c)
+        };
+        series.push(Series::markers(label, pts, PALETTE[k % PALETTE.len()]));
+    }
+    writeln!(
+        md,
+        "\n## Representative size (smallest base from which every larger base also meets the criterion)\n\n| C | criterion | base (d) | paper |\n| --- | --- | --- | --- |"
+    )?;
+    for (ck, b) in &representative {
+        let c = *ck as f64 / 1e6;
+        let (crit, paper) = if c == 0.0 {
+            (
+                format!("\\|E − E0\\|/E0 ≤ {} %", preset.solid_criterion_percent),
+                "10 µm",
+            )
+        } else {
+            (
+                format!("\\|E_i − E\\|/E ≤ {} %", preset.porous_criterion_percent),
+                if c < 0.15 {
+                    "20 µm"
+                } else if c <= 0.35 {
+                    "30 µm"
+                } else {
+                    "40 µm"
+                },
+            )
+        };
+        writeln!(
+            md,
+            "| {c:.2} | {crit} | {} | {paper} |",
+            b.map_or("not reached in the range".to_string(), |b| format!("{b}"))
+        )?;
+    }
+    save(
+        &Figure {
+            title: format!("Fig. 7: deviation against base size ({preset_name} preset)"),
+            x_label: "base a (d)".into(),
+            y_label: "deviation (%)".into(),
+            series,
+        },
+        &out.join("fig7"),
+    )?;
+    writeln!(md, "\n![Fig. 7](fig7.png)")?;
+    std::fs::write(out.join("report.md"), md)?;
+    eprintln!("wrote {}", out.join("report.md").display());
+    Ok(())
+}
