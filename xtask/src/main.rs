@@ -139,6 +139,14 @@ bricks are softer; both shrink as the brick grows. The relative-rotation stiffne
 coefficient the paper's Eq. 14 does not give, also matters: `engine.rotation_stiffness_factor`
 0 / 1 / 3 gives Eq. 15 Cmax = 0.613 / 0.752 / 0.769 and m = 2.14 / 2.35 / 2.26 on the Fig. 9
 quick preset.
+
+Paper preset cost, estimated from measured runs (not run to the end in a session): an elastic
+base-20 brick (16 464 automata, 0.4 % strain) took 90 s on one loaded core (`mca run
+--set sample.base=20 --set sample.height=30 ...` as above, `--threads 1`), and the work of a run
+grows as base⁴ (automata × steps to the same strain). That puts `reproduce-fig9 --preset paper`
+(70 runs at bases 20/30/40) at about 3.2·10⁴ run-seconds, 4–5 h on two cores, and
+`reproduce-fig10 --preset paper` (loading to fracture, about 8–10× the steps) at 35–45 h. Both
+resume after an interruption without redoing finished runs.
 ";
 
 fn porosity(spec: &porosity_figure::FigureSpec, a: ReproArgs) -> Result<()> {

@@ -12,7 +12,6 @@ use std::sync::Mutex;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use serde_json::Value;
 
 use crate::commands::run::summary_json;
@@ -111,23 +110,29 @@ pub fn run_sweep(
         ProgressBar::hidden()
     };
     let failures = Mutex::new(Vec::new());
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.parallel_runs.max(1))
-        .build()
-        .context("building the sweep thread pool")?;
-    pool.install(|| {
-        todo.par_iter().for_each(|&k| {
-            let (run, scene, resolved) = &prepared[k];
-            let outcome = run_one(run, scene, resolved, dir);
-            if let Err(e) = outcome {
-                failures
-                    .lock()
-                    .expect("no panics while locked")
-                    .push(format!("{}: {e:#}", run.id));
-            }
-            bar.inc(1);
-            bar.set_message(run.id.clone());
-        })
+    // Plain threads pulling run indices, not a rayon pool: each simulation has its own rayon
+    // pool, and a rayon worker blocked in another pool's `install` steals further sweep jobs
+    // onto its own stack, which nests runs inside each other (inflating their wall times and
+    // growing the stack with the number of runs).
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..options.parallel_runs.clamp(1, todo.len().max(1)) {
+            scope.spawn(|| {
+                loop {
+                    let slot = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(&k) = todo.get(slot) else { break };
+                    let (run, scene, resolved) = &prepared[k];
+                    if let Err(e) = run_one(run, scene, resolved, dir) {
+                        failures
+                            .lock()
+                            .expect("no panics while locked")
+                            .push(format!("{}: {e:#}", run.id));
+                    }
+                    bar.inc(1);
+                    bar.set_message(run.id.clone());
+                }
+            });
+        }
     });
     bar.finish_and_clear();
     let failures = failures.into_inner().expect("no panics while locked");
