@@ -6,6 +6,7 @@
 
 mod common;
 mod fig11;
+mod fig6;
 mod fig7;
 mod fig8;
 mod plot;
@@ -40,6 +41,8 @@ struct ReproArgs {
 
 #[derive(Subcommand)]
 enum Task {
+    /// Figs. 5–6: crack patterns (VTK + pictures) at the first break and after the peak.
+    ReproduceFig6(ReproArgs),
     /// Fig. 7: deviation of single samples against base size; the representative size.
     ReproduceFig7(ReproArgs),
     /// Fig. 8: loading diagrams for porosity 0–50 %.
@@ -50,7 +53,7 @@ enum Task {
     ReproduceFig10(ReproArgs),
     /// Fig. 11: E/E0 and σ/σ0 on linear axes, our fits beside the paper's.
     ReproduceFig11(ReproArgs),
-    /// Figs. 8–11 in turn, then docs/results.md from their reports.
+    /// Figs. 6–11 in turn, then docs/results.md from their reports.
     ReproduceAll(ReproArgs),
 }
 
@@ -59,6 +62,10 @@ fn main() -> Result<()> {
     match cli.command {
         Task::ReproduceFig9(a) => porosity(&porosity_figure::FIG9, a),
         Task::ReproduceFig10(a) => porosity(&porosity_figure::FIG10, a),
+        Task::ReproduceFig6(a) => {
+            let out = out_dir(&a, "fig6");
+            fig6::run(&a.preset, &out)
+        }
         Task::ReproduceFig7(a) => {
             let out = out_dir(&a, "fig7");
             fig7::run(&a.preset, &out, parallel(a.parallel))
@@ -87,6 +94,7 @@ fn reproduce_all(a: &ReproArgs) -> Result<()> {
     let root = common::workspace_root();
     let repro = root.join("target/repro");
     let n = parallel(a.parallel);
+    fig6::run(&a.preset, &repro.join("fig6"))?;
     fig7::run(&a.preset, &repro.join("fig7"), n)?;
     fig8::run(&a.preset, &repro.join("fig8"), n)?;
     fig11::run(&a.preset, &repro.join("fig11"), n)?; // runs fig9 and fig10 too
@@ -97,20 +105,23 @@ fn reproduce_all(a: &ReproArgs) -> Result<()> {
         a.preset
     );
     md.push_str(RESULTS_PREFACE);
-    for fig in ["fig7", "fig8", "fig9", "fig10", "fig11"] {
+    for fig in ["fig6", "fig7", "fig8", "fig9", "fig10", "fig11"] {
         let dir = repro.join(fig);
-        std::fs::copy(
-            dir.join(format!("{fig}.png")),
-            img.join(format!("{fig}.png")),
-        )?;
-        let report = std::fs::read_to_string(dir.join("report.md"))?;
+        let mut report = std::fs::read_to_string(dir.join("report.md"))?;
+        for entry in std::fs::read_dir(&dir)? {
+            let name = entry?.file_name().to_string_lossy().into_owned();
+            if name.ends_with(".png") {
+                let target = if name.starts_with(fig) {
+                    name.clone()
+                } else {
+                    format!("{fig}_{name}")
+                };
+                std::fs::copy(dir.join(&name), img.join(&target))?;
+                report = report.replace(&format!("]({name})"), &format!("](img/{target})"));
+            }
+        }
         md.push('\n');
-        md.push_str(
-            &report
-                .replace(&format!("]({fig}.png)"), &format!("](img/{fig}.png)"))
-                .replace("\n# ", "\n## ")
-                .replacen("# ", "## ", 1),
-        );
+        md.push_str(&report.replace("\n# ", "\n## ").replacen("# ", "## ", 1));
     }
     std::fs::write(root.join("docs/results.md"), md)?;
     eprintln!("wrote docs/results.md");
@@ -193,6 +204,22 @@ pub fn percolation_table(results: &[Value]) -> String {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn fig6_smoke_preset_writes_crack_states() {
+        let out = std::env::temp_dir().join(format!("mca-xtask-fig6-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        super::fig6::run("smoke", &out).unwrap();
+        for file in [
+            "c00_first_crack.vtu",
+            "c30_after_peak.vtu",
+            "c30_cracks.png",
+            "report.md",
+        ] {
+            assert!(out.join(file).exists(), "{file} missing");
+        }
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
     #[test]
     fn every_preset_parses_and_resolves() {
         let dir = super::common::workspace_root().join("configs/repro");

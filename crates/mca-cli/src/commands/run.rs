@@ -28,6 +28,7 @@ use crate::error::input_error;
 use crate::output::atomic::write_atomic;
 use crate::output::diagram;
 use crate::output::vtk::{VtkSnapshot, write_pvd, write_vtu};
+
 use crate::scene::{ResolvedRun, Scene};
 
 #[derive(Args)]
@@ -190,43 +191,12 @@ impl RunObserver {
     }
 
     fn snapshot(&mut self, name: String, time_s: f64, state: &State) {
-        let n = state.n_automata();
-        let pos = &state.automata.position;
-        let displacement: Vec<[f64; 3]> = (0..n)
-            .map(|a| [0, 1, 2].map(|k| pos[a][k] - self.reference_positions[a][k]))
-            .collect();
-        let mises: Vec<f64> = state.automata.stress.iter().map(mises_stress).collect();
-        let mut broken = vec![0.0; n];
-        let line_state: Vec<i32> = state
-            .pairs
-            .state
-            .iter()
-            .enumerate()
-            .map(|(p, s)| {
-                if *s == mca_core::PairState::Bonded {
-                    1
-                } else {
-                    broken[state.pairs.first[p] as usize] += 1.0;
-                    broken[state.pairs.second[p] as usize] += 1.0;
-                    0
-                }
-            })
-            .collect();
-        let snap = VtkSnapshot {
-            points: pos,
-            point_scalars: vec![
-                ("mean_stress_pa", &state.automata.mean_stress),
-                ("mises_stress_pa", &mises),
-                ("broken_pairs", &broken),
-            ],
-            point_vectors: vec![
-                ("displacement_m", &displacement),
-                ("velocity_m_s", &state.automata.velocity),
-            ],
-            lines: &self.lines,
-            line_state: &line_state,
-        };
-        match write_vtu(&self.vtk_dir.join(&name), &snap) {
+        match write_state_vtu(
+            &self.vtk_dir.join(&name),
+            state,
+            &self.reference_positions,
+            &self.lines,
+        ) {
             Ok(()) => {
                 self.vtk_frames.push((time_s, format!("vtk/{name}")));
                 if let Err(e) = write_pvd(&self.out.join("run.pvd"), &self.vtk_frames) {
@@ -295,6 +265,53 @@ impl Observer for RunObserver {
             self.snapshot("frame_final.vtu".into(), time, state);
         }
     }
+}
+
+/// Writes the state as one `.vtu`: automata as points with displacement (from `reference`),
+/// velocity, mean and Mises stress and their broken-pair count; pairs as lines with their state.
+pub fn write_state_vtu(
+    path: &Path,
+    state: &State,
+    reference: &[[f64; 3]],
+    lines: &[[u32; 2]],
+) -> std::io::Result<()> {
+    let n = state.n_automata();
+    let pos = &state.automata.position;
+    let displacement: Vec<[f64; 3]> = (0..n)
+        .map(|a| [0, 1, 2].map(|k| pos[a][k] - reference[a][k]))
+        .collect();
+    let mises: Vec<f64> = state.automata.stress.iter().map(mises_stress).collect();
+    let mut broken = vec![0.0; n];
+    let line_state: Vec<i32> = state
+        .pairs
+        .state
+        .iter()
+        .enumerate()
+        .map(|(p, s)| {
+            if *s == mca_core::PairState::Bonded {
+                1
+            } else {
+                broken[state.pairs.first[p] as usize] += 1.0;
+                broken[state.pairs.second[p] as usize] += 1.0;
+                0
+            }
+        })
+        .collect();
+    let snap = VtkSnapshot {
+        points: pos,
+        point_scalars: vec![
+            ("mean_stress_pa", &state.automata.mean_stress),
+            ("mises_stress_pa", &mises),
+            ("broken_pairs", &broken),
+        ],
+        point_vectors: vec![
+            ("displacement_m", &displacement),
+            ("velocity_m_s", &state.automata.velocity),
+        ],
+        lines,
+        line_state: &line_state,
+    };
+    write_vtu(path, &snap)
 }
 
 /// Huber–Mises–Hencky equivalent stress of `[xx, yy, zz, yz, xz, xy]`.

@@ -1,0 +1,142 @@
+//! `cargo xtask reproduce-fig6`: crack pictures (the paper's Figs. 5 and 6). For porosity 0, 10,
+//! 30 and 50 % one brick is loaded until its first pairs break; that state is written as a VTK
+//! file (ParaView: threshold `pair_state` = 0 shows the unlinked pairs) and the run continues
+//! to just past the peak, where a second VTK file and a picture of the broken pairs (x–z
+//! projection of their midpoints) are written.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use mca_cli::commands::run::write_state_vtu;
+use mca_cli::commands::sample::build_sample;
+use mca_cli::scene::ResolvedRun;
+use mca_core::compression::CompressionRun;
+use mca_core::{Control, Observer, PairState, Progress, State};
+
+use crate::common::{self, Preset};
+use crate::plot::{Figure, PALETTE, Series, save};
+
+/// Writes the first-crack state once, then lets the run go on.
+struct FirstCrack<'a> {
+    path: std::path::PathBuf,
+    reference: &'a [[f64; 3]],
+    lines: &'a [[u32; 2]],
+    at_strain: Option<f64>,
+    error: Option<std::io::Error>,
+}
+
+impl Observer for FirstCrack<'_> {
+    fn progress(&mut self, p: &Progress, state: &State) -> Control {
+        if self.at_strain.is_none() && p.broken_pairs > 0 {
+            self.at_strain = Some(p.strain);
+            if let Err(e) = write_state_vtu(&self.path, state, self.reference, self.lines) {
+                self.error = Some(e);
+                return Control::Stop;
+            }
+        }
+        Control::Continue
+    }
+}
+
+pub fn run(preset_name: &str, out: &Path) -> Result<()> {
+    let (preset, _) = Preset::load("fig6", preset_name)?;
+    std::fs::create_dir_all(out)?;
+    let base = preset.base_scene()?;
+    let mut md = String::from("# Figs. 5–6 reproduction: crack patterns\n\n");
+    writeln!(
+        md,
+        "Preset `{preset_name}`: {}; {}.\n",
+        preset.description,
+        common::provenance()
+    )?;
+    writeln!(
+        md,
+        "| C | first break at strain (%) | broken pairs at the end | stop | files |\n| --- | --- | --- | --- | --- |"
+    )?;
+    for (k, &c) in preset.porosities.iter().enumerate() {
+        let size = preset.size_for(c);
+        let mut scene = base.clone();
+        scene.apply_sets(&[
+            format!("sample.base={}", size.base),
+            format!("sample.height={}", size.height),
+            format!("sample.porosity={c}"),
+            format!("sample.seed={}", preset.seeds[0]),
+        ])?;
+        let resolved = ResolvedRun::from_scene(&scene)?;
+        let sample = build_sample(&resolved.sample)?;
+        let lines: Vec<[u32; 2]> = (0..sample.pairs.len())
+            .map(|p| [sample.pairs.first[p], sample.pairs.second[p]])
+            .collect();
+        let tag = format!("c{:02}", (100.0 * c).round() as u32);
+        let mut observer = FirstCrack {
+            path: out.join(format!("{tag}_first_crack.vtu")),
+            reference: &sample.positions,
+            lines: &lines,
+            at_strain: None,
+            error: None,
+        };
+        let mut loading = resolved.loading;
+        loading.progress_every_steps = 20; // locate the first break to within 20 steps
+        let run = CompressionRun::new(&sample, &resolved.material, &resolved.engine, &loading)?;
+        let mut state_at_end = None;
+        struct Keep<'o, 'a>(&'o mut FirstCrack<'a>, &'o mut Option<State>);
+        impl Observer for Keep<'_, '_> {
+            fn progress(&mut self, p: &Progress, s: &State) -> Control {
+                self.0.progress(p, s)
+            }
+            fn finished(&mut self, s: &State) {
+                *self.1 = Some(s.clone());
+            }
+        }
+        let report = run.run(&mut Keep(&mut observer, &mut state_at_end));
+        if let Some(e) = observer.error.take() {
+            return Err(e).context("writing the first-crack snapshot");
+        }
+        let end = state_at_end.context("the run reports its final state")?;
+        write_state_vtu(
+            &out.join(format!("{tag}_after_peak.vtu")),
+            &end,
+            &sample.positions,
+            &lines,
+        )?;
+        let um = 1e6;
+        let broken: Vec<(f64, f64, f64)> = (0..end.n_pairs())
+            .filter(|&p| end.pairs.state[p] != PairState::Bonded)
+            .map(|p| {
+                let (a, b) = (end.pairs.first[p] as usize, end.pairs.second[p] as usize);
+                let m =
+                    [0, 2].map(|k| 0.5 * (sample.positions[a][k] + sample.positions[b][k]) * um);
+                (m[0], m[1], 0.0)
+            })
+            .collect();
+        let n_broken = broken.len();
+        save(
+            &Figure {
+                title: format!(
+                    "broken pairs after the peak, C = {:.0} % (x–z projection)",
+                    100.0 * c
+                ),
+                x_label: "x (µm)".into(),
+                y_label: "z (µm)".into(),
+                series: vec![Series::markers(
+                    format!("{n_broken} unlinked pairs"),
+                    broken,
+                    PALETTE[k % PALETTE.len()],
+                )],
+            },
+            &out.join(format!("{tag}_cracks")),
+        )?;
+        writeln!(
+            md,
+            "| {c:.2} | {} | {n_broken} | {:?} | `{tag}_first_crack.vtu`, `{tag}_after_peak.vtu`, ![]({tag}_cracks.png) |",
+            observer
+                .at_strain
+                .map_or("no break".into(), |s| format!("{:.3}", 100.0 * s)),
+            report.stop,
+        )?;
+    }
+    std::fs::write(out.join("report.md"), md)?;
+    eprintln!("wrote {}", out.join("report.md").display());
+    Ok(())
+}
