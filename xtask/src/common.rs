@@ -320,3 +320,11 @@ pub fn write_runs_csv(path: &Path, results: &[Value]) -> Result<()> {
 pub fn run_seconds(results: &[Value]) -> f64 {
     results.iter().filter_map(|r| r["wall_s"].as_f64()).sum()
 }
+
+/// Writes a figure's `report.md` and says where.
+pub fn write_report(out: &Path, md: &str) -> Result<()> {
+    let path = out.join("report.md");
+    std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}

@@ -73,7 +73,6 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         "\nData and fits: `target/repro/fig9`, `target/repro/fig10`; {}.\n\n![Fig. 11](fig11.png)",
         common::provenance()
     )?;
-    std::fs::write(out.join("report.md"), md)?;
-    eprintln!("wrote {}", out.join("report.md").display());
+    common::write_report(out, &md)?;
     Ok(())
 }

@@ -136,7 +136,6 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
             report.stop,
         )?;
     }
-    std::fs::write(out.join("report.md"), md)?;
-    eprintln!("wrote {}", out.join("report.md").display());
+    common::write_report(out, &md)?;
     Ok(())
 }

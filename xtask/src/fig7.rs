@@ -207,7 +207,6 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         &out.join("fig7"),
     )?;
     writeln!(md, "\n![Fig. 7](fig7.png)")?;
-    std::fs::write(out.join("report.md"), md)?;
-    eprintln!("wrote {}", out.join("report.md").display());
+    common::write_report(out, &md)?;
     Ok(())
 }

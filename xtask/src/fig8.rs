@@ -72,13 +72,11 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             r["broken_pairs"],
             r["stop_reason"].as_str().unwrap_or("")
         )?;
-        let mut s = Series::markers(
+        series.push(Series::polyline(
             format!("C = {:.0} %", 100.0 * c),
-            rows.into_iter().map(|(x, y)| (x, y, 0.0)).collect(),
+            rows,
             PALETTE[k % PALETTE.len()],
-        );
-        s.line = true;
-        series.push(s);
+        ));
     }
     save(
         &Figure {
@@ -90,7 +88,6 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         &out.join("fig8"),
     )?;
     writeln!(md, "\n![Fig. 8](fig8.png)")?;
-    std::fs::write(out.join("report.md"), md)?;
-    eprintln!("wrote {}", out.join("report.md").display());
+    common::write_report(out, &md)?;
     Ok(())
 }

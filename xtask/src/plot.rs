@@ -53,6 +53,18 @@ impl Series {
         }
     }
 
+    /// A line through given points (e.g. a loading diagram).
+    pub fn polyline(label: impl Into<String>, points: Vec<(f64, f64)>, color: RGBColor) -> Series {
+        let points = points.into_iter().map(|(x, y)| (x, y, 0.0)).collect();
+        Series {
+            label: label.into(),
+            points,
+            line: true,
+            dashed: false,
+            color,
+        }
+    }
+
     pub fn dashed(mut self) -> Series {
         self.dashed = true;
         self

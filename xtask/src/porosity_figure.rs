@@ -276,7 +276,6 @@ pub fn run(spec: &FigureSpec, preset_name: &str, out: &Path, parallel: usize) ->
     }
     md.push_str(&crate::percolation_table(&results));
     writeln!(md, "\n![{}]({}.png)", spec.title, spec.figure)?;
-    std::fs::write(out.join("report.md"), md)?;
-    eprintln!("wrote {}", out.join("report.md").display());
+    common::write_report(out, &md)?;
     Ok(Outcome { points, fits })
 }
