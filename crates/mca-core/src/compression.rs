@@ -253,19 +253,7 @@ impl<'s> CompressionRun<'s> {
         let scene = &scene;
         let h = sample.loaded_length_m;
         let area = sample.nominal_area_m2();
-        // middle third (initial heights) for the lateral strain
-        let z_lo = sample
-            .positions
-            .iter()
-            .map(|p| p[2])
-            .fold(f64::INFINITY, f64::min);
-        let middle: Vec<u32> = (0..sample.len() as u32)
-            .filter(|&a| {
-                let z = sample.positions[a as usize][2] - z_lo;
-                z >= h / 3.0 && z <= 2.0 * h / 3.0
-            })
-            .collect();
-        let lateral = LateralGauge::new(sample, &middle);
+        let lateral = LateralGauge::middle_third(sample);
         let top_z0: f64 = sample
             .top
             .iter()
@@ -454,8 +442,9 @@ pub(crate) fn slope(x: &[f64], y: &[f64]) -> f64 {
 }
 
 /// Mean lateral strain of a set of automata: per axis x, y the least-squares homogeneous strain
-/// Σ (X − X̄)(u − ū) / Σ (X − X̄)², averaged over x and y.
-struct LateralGauge {
+/// Σ (X − X̄)(u − ū) / Σ (X − X̄)², averaged over x and y. Shared by the explicit summary and the
+/// quasi-static solver ([`crate::quasistatic`]), so that both measure ν_eff the same way.
+pub(crate) struct LateralGauge {
     members: Vec<u32>,
     x0: Vec<[f64; 2]>,
     mean0: [f64; 2],
@@ -463,7 +452,25 @@ struct LateralGauge {
 }
 
 impl LateralGauge {
-    fn new(sample: &Sample, members: &[u32]) -> LateralGauge {
+    /// The gauge of the middle third of the sample: automata whose initial height above the
+    /// lowest automaton lies in [h/3, 2h/3], h the loaded length.
+    pub(crate) fn middle_third(sample: &Sample) -> LateralGauge {
+        let h = sample.loaded_length_m;
+        let z_lo = sample
+            .positions
+            .iter()
+            .map(|p| p[2])
+            .fold(f64::INFINITY, f64::min);
+        let middle: Vec<u32> = (0..sample.len() as u32)
+            .filter(|&a| {
+                let z = sample.positions[a as usize][2] - z_lo;
+                z >= h / 3.0 && z <= 2.0 * h / 3.0
+            })
+            .collect();
+        LateralGauge::new(sample, &middle)
+    }
+
+    pub(crate) fn new(sample: &Sample, members: &[u32]) -> LateralGauge {
         let x0: Vec<[f64; 2]> = members
             .iter()
             .map(|&a| {
@@ -489,21 +496,36 @@ impl LateralGauge {
 
     fn strain(&self, state: &crate::state::State) -> f64 {
         let x = &state.automata.position;
+        self.strain_with(|m, a| {
+            let p = self.x0[m];
+            let xa = x[a as usize];
+            [xa[0] - p[0], xa[1] - p[1]]
+        })
+    }
+
+    /// The lateral strain of the displacement field `displacement(a)` = (u_x, u_y) of automaton a.
+    pub(crate) fn strain_of_displacement(&self, displacement: impl Fn(u32) -> [f64; 2]) -> f64 {
+        self.strain_with(|_, a| displacement(a))
+    }
+
+    /// `displacement(m, a)`: the (u_x, u_y) of member m, automaton a.
+    fn strain_with(&self, displacement: impl Fn(usize, u32) -> [f64; 2]) -> f64 {
         let n = self.members.len().max(1) as f64;
         let mut eps = [0.0; 2];
         for k in 0..2 {
             let mean_u = self
                 .members
                 .iter()
-                .zip(&self.x0)
-                .map(|(&a, p)| x[a as usize][k] - p[k])
+                .enumerate()
+                .map(|(m, &a)| displacement(m, a)[k])
                 .sum::<f64>()
                 / n;
             let s: f64 = self
                 .members
                 .iter()
                 .zip(&self.x0)
-                .map(|(&a, p)| (p[k] - self.mean0[k]) * (x[a as usize][k] - p[k] - mean_u))
+                .enumerate()
+                .map(|(m, (&a, p))| (p[k] - self.mean0[k]) * (displacement(m, a)[k] - mean_u))
                 .sum();
             eps[k] = s / self.sxx[k];
         }

@@ -37,6 +37,18 @@ pub enum CoreError {
          numerically unstable (lower engine.dt_factor or the loading velocity)"
     )]
     NonFinite { step: u64, automaton: u32 },
+    /// A static solve ([`crate::quasistatic`]) did not reach its tolerance.
+    #[error(
+        "static solve ({method}) did not converge: relative residual {relative_residual:e} after \
+         {iterations} iterations (static.tolerance = {tolerance:e}); raise static.max_iterations \
+         or static.tolerance"
+    )]
+    NotConverged {
+        method: &'static str,
+        iterations: usize,
+        relative_residual: f64,
+        tolerance: f64,
+    },
 }
 
 /// Checks `value` is finite and satisfies `ok`, or names the key.

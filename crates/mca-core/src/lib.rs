@@ -11,7 +11,8 @@
 //! (free-surface rules), [`law`] (normal, shear, rotation, contact), [`fracture`] (criteria),
 //! [`boundary`] (kinematic conditions), [`timestep`] (dt and its limit), [`step`] (the stages),
 //! [`simulation`] (a stepped simulation with its own thread pool), [`observe`] (rows, progress,
-//! cancel), [`compression`] (the paper's scene and its summary).
+//! cancel), [`compression`] (the paper's scene and its summary), [`quasistatic`] (E_eff and ν_eff
+//! from a static solve of the linearised interaction, without time integration).
 //!
 //! ```
 //! use mca_core::{CompressionScene, EngineParams, Material, Recorder, run_compression};
@@ -65,6 +66,7 @@ pub mod fracture;
 pub mod law;
 pub mod material;
 pub mod observe;
+pub mod quasistatic;
 pub mod simulation;
 pub mod state;
 pub mod step;
@@ -76,6 +78,7 @@ pub use error::CoreError;
 pub use fracture::Fracture;
 pub use material::Material;
 pub use observe::{Control, DiagramRow, NoObserver, Observer, Progress, Recorder};
+pub use quasistatic::{StaticMethod, StaticOperator, StaticParams, StaticReport, solve_modulus};
 pub use simulation::{Energy, EngineParams, Simulation};
 pub use state::{PairState, State};
 pub use step::{Predictor, StageTimers};

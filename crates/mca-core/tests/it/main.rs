@@ -7,5 +7,6 @@ mod determinism;
 mod elasticity;
 mod helpers;
 mod properties;
+mod quasistatic;
 mod surface;
 mod two_automata;

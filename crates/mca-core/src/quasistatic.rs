@@ -1,0 +1,967 @@
+//! The quasi-static elastic path (issue 6, item 1): E_eff and ν_eff of a sample from one small
+//! prescribed top displacement solved to static equilibrium, without time integration.
+//!
+//! Owns: the MCA interaction linearised about the unloaded, stress-free state
+//! ([`StaticOperator`], matrix-free, rotations included), its solvers ([`StaticMethod`]: a
+//! preconditioned conjugate-gradient method, the default, and a dynamic-relaxation baseline that
+//! runs the real explicit engine with kinetic damping) and the summary ([`StaticReport`]).
+//! Must not know about: files, scenes, the command line, fracture (the path is elastic: no pair
+//! breaks), time stepping beyond driving [`Simulation`] for the baseline.
+//!
+//! Boundary conditions and measurement are those of the explicit uniaxial scene
+//! ([`crate::boundary::uniaxial`], [`crate::compression`]): bottom layer fixed in z, top layer
+//! displaced by −ε·h in z, x/y and rotations free everywhere; stress = reaction force on the top
+//! layer / `Sample::nominal_area_m2`, strain = top displacement / `Sample::loaded_length_m`,
+//! ν_eff from the same middle-third lateral gauge as the explicit summary.
+//!
+//! # The linearisation (docs/model.md "Quasi-static path")
+//! Unknowns per automaton: u_i and θ_i. For pair p = (i, j) with unit vector n (from i to j),
+//! length r and area S_p = a_p S_0 (the surface rule's area factor):
+//! - elongation b_p = n·(u_j − u_i);
+//! - normal specific force s_p = (G/R) b_p + ½ D (σm_i + σm_j) (the normal law; at the fixed
+//!   point Δσm is the consistent mean stress, i.e. the limit of the engine's predictor passes);
+//! - mean stress σm_i = (R/(3 V_i)) Σ_p S_p s_p (the trace of the automaton tensor with arms
+//!   q = R, V_i the surface rule's volume ∝ c_i);
+//! - shear τ_p = (2G/r) (I − nn)[(u_j − u_i) − (r/2)(θ_i + θ_j) × n] (the shear increment with
+//!   q_ij = q_ji = r/2; the objective rotation of τ is of second order about a stress-free state);
+//! - moment μ_p = f_rot (G/2)(r/2)(θ_j − θ_i);
+//! - force on i: S_p (s_p n + τ_p), on j the opposite; torque on i (r/2) n × F + S_p μ_p, on j
+//!   (r/2) n × F − S_p μ_p.
+//!
+//! Eliminating σm: with the unsigned incidence P (automata × pairs), A = diag(a_p) and
+//! H = diag(3V_i/(R S_0)), σm solves (H − ½ D P A Pᵀ) σm = (G/R) P A b, and the normal stiffness is
+//! (G/R) S_0 Bᵀ (A⁻¹ − (D/2) Pᵀ H⁻¹ P)⁻¹ B: symmetric, and positive definite for every D < 1
+//! (for D ≤ 0, ν ≤ 0, unconditionally; the bound D → 1 is ν → ½). Shear and moment derive from
+//! the energy ½ S (2G/r)|δ_t|² + ½ S k_r |θ_j − θ_i|², δ the relative displacement of the contact
+//! points. So the whole operator K on (u, θ) is symmetric positive semidefinite. Its null space
+//! in the free degrees of freedom is the rigid x and y translations and the rotation about z
+//! (frictionless platens); the right-hand side is orthogonal to it, and the CG projects it out of
+//! every preconditioned residual (so the iterates stay orthogonal to it).
+//!
+//! # Why CG
+//! The operator is symmetric positive (semi)definite, so CG is optimal among Krylov methods and
+//! needs only operator applications, which are gathers over the same CSR pair lists as the
+//! engine (bit-identical for any thread count). Each application solves the mean-stress system
+//! H' σm = rhs by an inner Jacobi-preconditioned CG, converged to 1e-13 relative so that the
+//! outer operator is linear and symmetric to round-off; H' is well conditioned for moderate ν
+//! (κ ≈ 1/(1 − D): 3.3 at ν = 0.3), so the inner solve costs about a dozen cheap scalar passes.
+//! The outer preconditioner is the 6×6 block Jacobi of the local (D = 0) stiffness. An assembled
+//! sparse Cholesky would need the σm coupling in the matrix: eliminated, (A⁻¹ − (D/2)PᵀH⁻¹P)⁻¹
+//! is dense; kept, the system in (u, θ, σm) is quasi-definite (indefinite) and needs an LDLᵀ with
+//! 3D fill-in; see docs/performance.md "Quasi-static solver". Dynamic relaxation runs the real
+//! engine and converges like a damped wave (iterations ∝ the sample height in units of d).
+//!
+//! Determinism: every sum per automaton runs over its own pair list in ascending order and the
+//! dot products are summed over fixed chunks in a fixed order, so results are bit-identical for
+//! any `EngineParams::threads`.
+
+use std::time::Instant;
+
+use mca_lattice::Sample;
+use nalgebra::Matrix6;
+use rayon::prelude::*;
+
+use crate::boundary::uniaxial::{BOTTOM, TOP};
+use crate::boundary::{BoundaryCondition, Prescribed};
+use crate::compression::LateralGauge;
+use crate::error::{CoreError, check};
+use crate::material::Material;
+use crate::simulation::{EngineParams, Simulation};
+use crate::state::{State, add, cross, dot, scale, sub};
+
+/// Automata (or pairs) per parallel work item and per partial sum of a dot product.
+const CHUNK: usize = 512;
+/// Relative tolerance of the inner mean-stress solve (keeps the outer operator linear).
+const INNER_TOLERANCE: f64 = 1e-13;
+/// Iteration cap of the inner mean-stress solve.
+const INNER_MAX_ITERATIONS: usize = 20_000;
+
+/// How the static equilibrium is found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum StaticMethod {
+    /// Matrix-free conjugate gradients on the linearised operator, 6×6 block-Jacobi
+    /// preconditioned (the default).
+    #[default]
+    Cg,
+    /// The explicit engine ([`Simulation`]) with the top layer moved to the prescribed
+    /// displacement and kinetic damping (all velocities zeroed at every kinetic-energy peak)
+    /// until the residual force is below the tolerance. The baseline.
+    DynamicRelaxation,
+}
+
+impl StaticMethod {
+    pub fn name(self) -> &'static str {
+        match self {
+            StaticMethod::Cg => "cg",
+            StaticMethod::DynamicRelaxation => "dynamic-relaxation",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<StaticMethod> {
+        [StaticMethod::Cg, StaticMethod::DynamicRelaxation]
+            .into_iter()
+            .find(|m| m.name() == name)
+    }
+}
+
+/// Knobs of a static solve. Defaults: [`StaticParams::default`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaticParams {
+    /// Applied nominal compressive strain (top displacement / loaded length). Default 1e-4.
+    /// The CG result is linear (independent of it); dynamic relaxation runs the nonlinear engine.
+    pub strain: f64,
+    /// Relative residual ‖r‖/‖b‖ at which the solve stops (forces and torques/R of the free
+    /// degrees of freedom, b the out-of-balance force of the prescribed displacement alone).
+    /// Default 1e-8.
+    pub tolerance: f64,
+    /// Iteration cap (CG iterations, or engine steps for dynamic relaxation). Default 100 000.
+    pub max_iterations: usize,
+    /// Default [`StaticMethod::Cg`].
+    pub method: StaticMethod,
+}
+
+impl Default for StaticParams {
+    fn default() -> Self {
+        StaticParams {
+            strain: 1e-4,
+            tolerance: 1e-8,
+            max_iterations: 100_000,
+            method: StaticMethod::Cg,
+        }
+    }
+}
+
+impl StaticParams {
+    pub fn validate(&self) -> Result<(), CoreError> {
+        check(
+            "static.strain",
+            self.strain,
+            self.strain > 0.0 && self.strain <= 1e-2,
+            "must be in (0, 0.01] (a small elastic strain)",
+        )?;
+        check(
+            "static.tolerance",
+            self.tolerance,
+            self.tolerance >= 1e-14 && self.tolerance < 1.0,
+            "must be in [1e-14, 1)",
+        )?;
+        check(
+            "static.max_iterations",
+            self.max_iterations as f64,
+            self.max_iterations >= 1,
+            "must be >= 1",
+        )?;
+        Ok(())
+    }
+}
+
+/// The result of a static solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StaticReport {
+    /// Effective Young's modulus, Pa: (reaction on the top layer / stress area) / strain.
+    pub e_eff_pa: f64,
+    /// Effective Poisson's ratio: middle-third lateral strain / strain.
+    pub nu_eff: f64,
+    /// CG iterations, or engine steps of dynamic relaxation.
+    pub iterations: usize,
+    /// The final relative residual ‖r‖/‖b‖ (recomputed from the solution, not the recurrence).
+    pub relative_residual: f64,
+    /// Always true in a returned report (a solve that does not converge is an error).
+    pub converged: bool,
+    pub wall_s: f64,
+    pub method: &'static str,
+    pub n_automata: usize,
+    pub n_pairs: usize,
+    /// Degrees of freedom (6 per automaton; the fixed z of the loading layers included).
+    pub n_dof: usize,
+    pub porosity: f64,
+    pub seed: u64,
+    pub stress_area_m2: f64,
+    pub loaded_length_m: f64,
+    pub surface_rule: &'static str,
+    pub threads: usize,
+}
+
+/// The MCA interaction linearised about the unloaded state, as a matrix-free symmetric operator
+/// on x = (u_i, R θ_i) per automaton (6 entries each, in metres): `apply` gives y = K x =
+/// (−F_i, −M_i/R), the negated internal forces and torques / R.
+#[derive(Debug, Clone)]
+pub struct StaticOperator {
+    n: usize,
+    first: Vec<u32>,
+    second: Vec<u32>,
+    offsets: Vec<u32>,
+    site_pairs: Vec<u32>,
+    normal: Vec<[f64; 3]>,
+    half_r: Vec<f64>,
+    /// S_p (m²) and a_p = S_p / S_0.
+    area: Vec<f64>,
+    area_factor: Vec<f64>,
+    /// h_i = 3 V_i / (R S_0) and the diagonal of H' = H − ½ D P A Pᵀ.
+    h: Vec<f64>,
+    inner_diag: Vec<f64>,
+    radius: f64,
+    g_over_r: f64,
+    two_g: f64,
+    half_g_rot: f64,
+    half_d: f64,
+}
+
+/// Scratch arrays of one operator application.
+#[derive(Debug, Clone, Default)]
+struct Workspace {
+    elongation: Vec<f64>,
+    mean_stress: Vec<f64>,
+    rhs: Vec<f64>,
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    q: Vec<f64>,
+    /// Per pair: the force on `first` (0..3) and S μ (3..6).
+    pair: Vec<[f64; 6]>,
+    inner_iterations: usize,
+}
+
+impl StaticOperator {
+    /// The operator of `sample` with the engine's surface rule and rotation stiffness factor.
+    pub fn new(
+        sample: &Sample,
+        material: &Material,
+        engine: &EngineParams,
+    ) -> Result<StaticOperator, CoreError> {
+        material.validate()?;
+        engine.validate()?;
+        let state = State::new(sample, material, engine.surface_rule)?;
+        Ok(StaticOperator::from_state(&state, material, engine))
+    }
+
+    fn from_state(state: &State, material: &Material, engine: &EngineParams) -> StaticOperator {
+        let p = &state.pairs;
+        let n = state.n_automata();
+        let s0 = state.contact_area0;
+        let radius = state.radius;
+        let d = material.many_body_coefficient();
+        let area_factor: Vec<f64> = p.area.iter().map(|s| s / s0).collect();
+        let h: Vec<f64> = state
+            .automata
+            .volume
+            .iter()
+            .map(|v| 3.0 * v / (radius * s0))
+            .collect();
+        let inner_diag = (0..n)
+            .map(|i| {
+                let sum_a: f64 = p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize]
+                    .iter()
+                    .map(|&q| area_factor[q as usize])
+                    .sum();
+                h[i] - 0.5 * d * sum_a
+            })
+            .collect();
+        let g = material.shear_modulus();
+        StaticOperator {
+            n,
+            first: p.first.clone(),
+            second: p.second.clone(),
+            offsets: p.offsets.clone(),
+            site_pairs: p.site_pairs.clone(),
+            normal: p.direction.clone(),
+            half_r: p.distance.iter().map(|r| 0.5 * r).collect(),
+            area: p.area.clone(),
+            area_factor,
+            h,
+            inner_diag,
+            radius,
+            g_over_r: g / radius,
+            two_g: 2.0 * g,
+            half_g_rot: 0.5 * g * engine.rotation_stiffness_factor,
+            half_d: 0.5 * d,
+        }
+    }
+
+    pub fn n_automata(&self) -> usize {
+        self.n
+    }
+
+    pub fn n_pairs(&self) -> usize {
+        self.first.len()
+    }
+
+    /// 6 per automaton.
+    pub fn n_dof(&self) -> usize {
+        6 * self.n
+    }
+
+    /// y = K x (see the type). Uses the current rayon pool.
+    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let mut ws = self.workspace();
+        self.apply_with(x, y, &mut ws);
+    }
+
+    /// The linearised internal forces and torques of displacements `u` and rotations `theta`
+    /// (what the engine computes for them from the unloaded state, to first order).
+    pub fn internal_forces(
+        &self,
+        u: &[[f64; 3]],
+        theta: &[[f64; 3]],
+    ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let mut x = vec![0.0; self.n_dof()];
+        for i in 0..self.n {
+            for k in 0..3 {
+                x[6 * i + k] = u[i][k];
+                x[6 * i + 3 + k] = self.radius * theta[i][k];
+            }
+        }
+        let mut y = vec![0.0; self.n_dof()];
+        self.apply(&x, &mut y);
+        let f = (0..self.n)
+            .map(|i| [-y[6 * i], -y[6 * i + 1], -y[6 * i + 2]])
+            .collect();
+        let m = (0..self.n)
+            .map(|i| {
+                [
+                    -y[6 * i + 3] * self.radius,
+                    -y[6 * i + 4] * self.radius,
+                    -y[6 * i + 5] * self.radius,
+                ]
+            })
+            .collect();
+        (f, m)
+    }
+
+    fn workspace(&self) -> Workspace {
+        let (n, np) = (self.n, self.first.len());
+        Workspace {
+            elongation: vec![0.0; np],
+            mean_stress: vec![0.0; n],
+            rhs: vec![0.0; n],
+            r: vec![0.0; n],
+            z: vec![0.0; n],
+            p: vec![0.0; n],
+            q: vec![0.0; n],
+            pair: vec![[0.0; 6]; np],
+            inner_iterations: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn pair_range(&self, i: usize) -> &[u32] {
+        &self.site_pairs[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+
+    #[inline(always)]
+    fn other(&self, q: usize, i: usize) -> usize {
+        (self.first[q] + self.second[q]) as usize - i
+    }
+
+    /// The pair's force on `first` and S μ, for a normal specific force `s`, the relative
+    /// displacement `du` = u_j − u_i and the scaled rotations w = R θ.
+    #[inline(always)]
+    fn pair_force(&self, q: usize, s: f64, du: [f64; 3], w_i: [f64; 3], w_j: [f64; 3]) -> [f64; 6] {
+        let n = self.normal[q];
+        let hr = self.half_r[q];
+        let inv_r = 1.0 / self.radius;
+        // δ = (u_j − u_i) − (r/2)(θ_i + θ_j) × n, tangential part
+        let th_sum = scale(add(w_i, w_j), inv_r);
+        let delta = sub(du, scale(cross(th_sum, n), hr));
+        let delta_t = sub(delta, scale(n, dot(delta, n)));
+        let tau = scale(delta_t, self.two_g / (2.0 * hr));
+        let sa = self.area[q];
+        let f = scale(add(scale(n, s), tau), sa);
+        let mu = scale(sub(w_j, w_i), inv_r * self.half_g_rot * hr * sa);
+        [f[0], f[1], f[2], mu[0], mu[1], mu[2]]
+    }
+
+    fn apply_with(&self, x: &[f64], y: &mut [f64], ws: &mut Workspace) {
+        let u = |i: usize| [x[6 * i], x[6 * i + 1], x[6 * i + 2]];
+        let w = |i: usize| [x[6 * i + 3], x[6 * i + 4], x[6 * i + 5]];
+        // elongations
+        ws.elongation
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                for (m, b) in out.iter_mut().enumerate() {
+                    let q = c * CHUNK + m;
+                    let (i, j) = (self.first[q] as usize, self.second[q] as usize);
+                    *b = dot(self.normal[q], sub(u(j), u(i)));
+                }
+            });
+        // mean stresses
+        if self.half_d != 0.0 {
+            let b = &ws.elongation;
+            ws.rhs
+                .par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(|(c, out)| {
+                    for (m, r) in out.iter_mut().enumerate() {
+                        let i = c * CHUNK + m;
+                        let mut s = 0.0;
+                        for &q in self.pair_range(i) {
+                            s += self.area_factor[q as usize] * b[q as usize];
+                        }
+                        *r = self.g_over_r * s;
+                    }
+                });
+            self.solve_mean_stress(ws);
+        }
+        // pair forces
+        {
+            let (b, sm) = (&ws.elongation, &ws.mean_stress);
+            let coupled = self.half_d != 0.0;
+            ws.pair
+                .par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(|(c, out)| {
+                    for (m, o) in out.iter_mut().enumerate() {
+                        let q = c * CHUNK + m;
+                        let (i, j) = (self.first[q] as usize, self.second[q] as usize);
+                        let mut s = self.g_over_r * b[q];
+                        if coupled {
+                            s += self.half_d * (sm[i] + sm[j]);
+                        }
+                        *o = self.pair_force(q, s, sub(u(j), u(i)), w(i), w(j));
+                    }
+                });
+        }
+        // gather, y = (−F, −M/R)
+        let pair = &ws.pair;
+        let inv_r = 1.0 / self.radius;
+        y.par_chunks_mut(6 * CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                for (m, yi) in out.chunks_mut(6).enumerate() {
+                    let i = c * CHUNK + m;
+                    let mut f = [0.0; 3];
+                    let mut t = [0.0; 3];
+                    for &q in self.pair_range(i) {
+                        let q = q as usize;
+                        let fp = [pair[q][0], pair[q][1], pair[q][2]];
+                        let sm = [pair[q][3], pair[q][4], pair[q][5]];
+                        if self.first[q] as usize == i {
+                            f = add(f, fp);
+                            t = add(t, sm);
+                        } else {
+                            f = sub(f, fp);
+                            t = sub(t, sm);
+                        }
+                        t = add(t, scale(cross(self.normal[q], fp), self.half_r[q]));
+                    }
+                    for k in 0..3 {
+                        yi[k] = -f[k];
+                        yi[3 + k] = -t[k] * inv_r;
+                    }
+                }
+            });
+    }
+
+    /// out = H' y, H' = diag(h) − ½ D P A Pᵀ.
+    fn apply_inner(&self, y: &[f64], out: &mut [f64]) {
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, o)| {
+            for (m, oi) in o.iter_mut().enumerate() {
+                let i = c * CHUNK + m;
+                let mut s = 0.0;
+                for &q in self.pair_range(i) {
+                    let q = q as usize;
+                    s += self.area_factor[q] * (y[i] + y[self.other(q, i)]);
+                }
+                *oi = self.h[i] * y[i] - self.half_d * s;
+            }
+        });
+    }
+
+    /// Jacobi-preconditioned CG for H' σm = rhs, from zero.
+    fn solve_mean_stress(&self, ws: &mut Workspace) {
+        let Workspace {
+            mean_stress: x,
+            rhs,
+            r,
+            z,
+            p,
+            q,
+            ..
+        } = ws;
+        x.fill(0.0);
+        r.copy_from_slice(rhs);
+        let bnorm = pdot(rhs, rhs).sqrt();
+        if bnorm == 0.0 {
+            return;
+        }
+        let precondition = |r: &[f64], z: &mut [f64]| {
+            z.par_chunks_mut(CHUNK).enumerate().for_each(|(c, zc)| {
+                for (m, zi) in zc.iter_mut().enumerate() {
+                    let i = c * CHUNK + m;
+                    *zi = r[i] / self.inner_diag[i];
+                }
+            });
+        };
+        precondition(r, z);
+        p.copy_from_slice(z);
+        let mut rz = pdot(r, z);
+        let mut iterations = 0;
+        for _ in 0..INNER_MAX_ITERATIONS {
+            iterations += 1;
+            self.apply_inner(p, q);
+            let alpha = rz / pdot(p, q);
+            axpy(alpha, p, x);
+            axpy(-alpha, q, r);
+            if pdot(r, r).sqrt() <= INNER_TOLERANCE * bnorm {
+                break;
+            }
+            precondition(r, z);
+            let rz_new = pdot(r, z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            xpby(z, beta, p);
+        }
+        ws.inner_iterations += iterations;
+    }
+
+    /// The 6×6 block-Jacobi preconditioner of the local (D = 0) stiffness, with the fixed
+    /// degrees of freedom (`fixed[dof]`) decoupled, as row-major inverses.
+    fn block_jacobi(&self, fixed: &[bool]) -> Vec<[f64; 36]> {
+        (0..self.n)
+            .into_par_iter()
+            .map(|i| {
+                let mut k = Matrix6::<f64>::zeros();
+                for col in 0..6 {
+                    let mut e = [0.0; 6];
+                    e[col] = 1.0;
+                    let ui = [e[0], e[1], e[2]];
+                    let wi = [e[3], e[4], e[5]];
+                    let mut f = [0.0; 3];
+                    let mut t = [0.0; 3];
+                    for &q in self.pair_range(i) {
+                        let q = q as usize;
+                        let n = self.normal[q];
+                        let is_first = self.first[q] as usize == i;
+                        // only automaton i is displaced
+                        let du = if is_first { scale(ui, -1.0) } else { ui };
+                        let s = self.g_over_r * dot(n, du);
+                        let (w_first, w_second) = if is_first {
+                            (wi, [0.0; 3])
+                        } else {
+                            ([0.0; 3], wi)
+                        };
+                        let pf = self.pair_force(q, s, du, w_first, w_second);
+                        let fp = [pf[0], pf[1], pf[2]];
+                        let sm = [pf[3], pf[4], pf[5]];
+                        if is_first {
+                            f = add(f, fp);
+                            t = add(t, sm);
+                        } else {
+                            f = sub(f, fp);
+                            t = sub(t, sm);
+                        }
+                        t = add(t, scale(cross(n, fp), self.half_r[q]));
+                    }
+                    for r in 0..3 {
+                        k[(r, col)] = -f[r];
+                        k[(3 + r, col)] = -t[r] / self.radius;
+                    }
+                }
+                for d in 0..6 {
+                    if fixed[6 * i + d] {
+                        for o in 0..6 {
+                            k[(d, o)] = 0.0;
+                            k[(o, d)] = 0.0;
+                        }
+                        k[(d, d)] = 1.0;
+                    }
+                }
+                let k = 0.5 * (k + k.transpose());
+                let inv = k.try_inverse().unwrap_or_else(|| {
+                    // an isolated automaton (no pairs): identity
+                    Matrix6::identity()
+                });
+                let mut out = [0.0; 36];
+                for r in 0..6 {
+                    for c in 0..6 {
+                        out[6 * r + c] = inv[(r, c)];
+                    }
+                }
+                out
+            })
+            .collect()
+    }
+}
+
+/// Deterministic parallel dot product: partial sums over fixed chunks, added in order.
+fn pdot(a: &[f64], b: &[f64]) -> f64 {
+    a.par_chunks(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
+        .collect::<Vec<f64>>()
+        .iter()
+        .sum()
+}
+
+/// y += a x.
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    y.par_chunks_mut(CHUNK)
+        .zip(x.par_chunks(CHUNK))
+        .for_each(|(yc, xc)| {
+            for (yi, xi) in yc.iter_mut().zip(xc) {
+                *yi += a * xi;
+            }
+        });
+}
+
+/// p = z + β p.
+fn xpby(z: &[f64], beta: f64, p: &mut [f64]) {
+    p.par_chunks_mut(CHUNK)
+        .zip(z.par_chunks(CHUNK))
+        .for_each(|(pc, zc)| {
+            for (pi, zi) in pc.iter_mut().zip(zc) {
+                *pi = zi + beta * *pi;
+            }
+        });
+}
+
+/// The effective moduli of `sample` from a static solve (see the module documentation).
+/// Errors: invalid inputs (named keys), a sample without loading layers, a non-finite engine
+/// state (dynamic relaxation), or [`CoreError::NotConverged`].
+pub fn solve_modulus(
+    sample: &Sample,
+    material: &Material,
+    engine: &EngineParams,
+    params: &StaticParams,
+) -> Result<StaticReport, CoreError> {
+    params.validate()?;
+    material.validate()?;
+    engine.validate()?;
+    if sample.top.is_empty() || sample.bottom.is_empty() {
+        return Err(CoreError::BadSample {
+            reason: "the sample has no loading layers".into(),
+        });
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(engine.threads)
+        .build()
+        .map_err(|e| CoreError::ThreadPool {
+            threads: engine.threads,
+            reason: e.to_string(),
+        })?;
+    pool.install(|| solve_in_pool(sample, material, engine, params))
+}
+
+/// What a method hands back: the top reaction (N), the (u_x, u_y) field, iterations, residual.
+struct Solution {
+    top_force: f64,
+    lateral: Vec<[f64; 2]>,
+    iterations: usize,
+    relative_residual: f64,
+}
+
+fn solve_in_pool(
+    sample: &Sample,
+    material: &Material,
+    engine: &EngineParams,
+    params: &StaticParams,
+) -> Result<StaticReport, CoreError> {
+    let start = Instant::now();
+    let op = StaticOperator::new(sample, material, engine)?;
+    let n = op.n_automata();
+    let h = sample.loaded_length_m;
+    let delta = params.strain * h;
+    let mut fixed = vec![false; op.n_dof()];
+    let mut x_p = vec![0.0; op.n_dof()];
+    for &a in &sample.bottom {
+        fixed[6 * a as usize + 2] = true;
+    }
+    for &a in &sample.top {
+        fixed[6 * a as usize + 2] = true;
+        x_p[6 * a as usize + 2] = -delta;
+    }
+    let solution = match params.method {
+        StaticMethod::Cg => solve_cg(&op, sample, &fixed, &x_p, params)?,
+        StaticMethod::DynamicRelaxation => {
+            solve_dynamic_relaxation(&op, sample, material, engine, &fixed, &x_p, params)?
+        }
+    };
+    let area = sample.nominal_area_m2();
+    let stress = solution.top_force / area;
+    let gauge = LateralGauge::middle_third(sample);
+    let lateral = gauge.strain_of_displacement(|a| solution.lateral[a as usize]);
+    Ok(StaticReport {
+        e_eff_pa: stress / params.strain,
+        nu_eff: lateral / params.strain,
+        iterations: solution.iterations,
+        relative_residual: solution.relative_residual,
+        converged: true,
+        wall_s: start.elapsed().as_secs_f64(),
+        method: params.method.name(),
+        n_automata: n,
+        n_pairs: op.n_pairs(),
+        n_dof: op.n_dof(),
+        porosity: sample.report.porosity,
+        seed: sample.pores.seed,
+        stress_area_m2: area,
+        loaded_length_m: h,
+        surface_rule: engine.surface_rule.name(),
+        threads: engine.threads,
+    })
+}
+
+/// The orthonormal rigid modes of the free degrees of freedom: x, y translation, rotation about z.
+fn rigid_modes(sample: &Sample, radius: f64) -> Vec<Vec<f64>> {
+    let n = sample.len();
+    let c = [0, 1].map(|k| sample.positions.iter().map(|p| p[k]).sum::<f64>() / n as f64);
+    let mut modes = vec![vec![0.0; 6 * n]; 3];
+    for i in 0..n {
+        let x = sample.positions[i];
+        modes[0][6 * i] = 1.0;
+        modes[1][6 * i + 1] = 1.0;
+        modes[2][6 * i] = -(x[1] - c[1]);
+        modes[2][6 * i + 1] = x[0] - c[0];
+        modes[2][6 * i + 5] = radius;
+    }
+    for k in 0..3 {
+        for l in 0..k {
+            let d = pdot(&modes[k], &modes[l]);
+            let (head, tail) = modes.split_at_mut(k);
+            axpy(-d, &head[l], &mut tail[0]);
+        }
+        let norm = pdot(&modes[k], &modes[k]).sqrt();
+        modes[k].iter_mut().for_each(|v| *v /= norm);
+    }
+    modes
+}
+
+fn project(modes: &[Vec<f64>], z: &mut [f64]) {
+    for m in modes {
+        let d = pdot(m, z);
+        axpy(-d, m, z);
+    }
+}
+
+fn mask(fixed: &[bool], v: &mut [f64]) {
+    v.par_chunks_mut(6 * CHUNK)
+        .zip(fixed.par_chunks(6 * CHUNK))
+        .for_each(|(vc, fc)| {
+            for (vi, &f) in vc.iter_mut().zip(fc) {
+                if f {
+                    *vi = 0.0;
+                }
+            }
+        });
+}
+
+fn solve_cg(
+    op: &StaticOperator,
+    sample: &Sample,
+    fixed: &[bool],
+    x_p: &[f64],
+    params: &StaticParams,
+) -> Result<Solution, CoreError> {
+    let nd = op.n_dof();
+    let mut ws = op.workspace();
+    let modes = rigid_modes(sample, op.radius);
+    let blocks = op.block_jacobi(fixed);
+    let precondition = |r: &[f64], z: &mut [f64]| {
+        z.par_chunks_mut(6 * CHUNK).enumerate().for_each(|(c, zc)| {
+            for (m, zi) in zc.chunks_mut(6).enumerate() {
+                let i = c * CHUNK + m;
+                let b = &blocks[i];
+                for row in 0..6 {
+                    let mut s = 0.0;
+                    for col in 0..6 {
+                        s += b[6 * row + col] * r[6 * i + col];
+                    }
+                    zi[row] = s;
+                }
+            }
+        });
+        mask(fixed, z);
+        project(&modes, z);
+        mask(fixed, z);
+    };
+    // b = −K x_p on the free dofs
+    let mut y = vec![0.0; nd];
+    op.apply_with(x_p, &mut y, &mut ws);
+    let mut b: Vec<f64> = y.iter().map(|v| -v).collect();
+    mask(fixed, &mut b);
+    let bnorm = pdot(&b, &b).sqrt();
+    let mut x = vec![0.0; nd];
+    let (mut r, mut z, mut p, mut q) = (b.clone(), vec![0.0; nd], vec![0.0; nd], vec![0.0; nd]);
+    let mut iterations = 0usize;
+    let mut relative = 1.0;
+    if bnorm > 0.0 {
+        // restarted from the true residual when the recurrence converged but the truth did not
+        'outer: loop {
+            precondition(&r, &mut z);
+            p.copy_from_slice(&z);
+            let mut rz = pdot(&r, &z);
+            loop {
+                if iterations >= params.max_iterations {
+                    break 'outer;
+                }
+                iterations += 1;
+                op.apply_with(&p, &mut q, &mut ws);
+                mask(fixed, &mut q);
+                let pq = pdot(&p, &q);
+                if pq <= 0.0 || !pq.is_finite() {
+                    break 'outer;
+                }
+                let alpha = rz / pq;
+                axpy(alpha, &p, &mut x);
+                axpy(-alpha, &q, &mut r);
+                if pdot(&r, &r).sqrt() <= params.tolerance * bnorm {
+                    break;
+                }
+                precondition(&r, &mut z);
+                let rz_new = pdot(&r, &z);
+                let beta = rz_new / rz;
+                rz = rz_new;
+                xpby(&z, beta, &mut p);
+            }
+            // the true residual
+            let full: Vec<f64> = x.iter().zip(x_p).map(|(a, b)| a + b).collect();
+            op.apply_with(&full, &mut y, &mut ws);
+            r.iter_mut().zip(&y).for_each(|(ri, yi)| *ri = -yi);
+            mask(fixed, &mut r);
+            relative = pdot(&r, &r).sqrt() / bnorm;
+            if relative <= params.tolerance {
+                break;
+            }
+        }
+    } else {
+        relative = 0.0;
+    }
+    let full: Vec<f64> = x.iter().zip(x_p).map(|(a, b)| a + b).collect();
+    op.apply_with(&full, &mut y, &mut ws);
+    if bnorm > 0.0 {
+        let mut rr: Vec<f64> = y.iter().map(|v| -v).collect();
+        mask(fixed, &mut rr);
+        relative = pdot(&rr, &rr).sqrt() / bnorm;
+    }
+    if relative.is_nan() || relative > params.tolerance {
+        return Err(CoreError::NotConverged {
+            method: StaticMethod::Cg.name(),
+            iterations,
+            relative_residual: relative,
+            tolerance: params.tolerance,
+        });
+    }
+    let top_force = sample.top.iter().map(|&a| -y[6 * a as usize + 2]).sum();
+    let lateral = (0..op.n).map(|i| [full[6 * i], full[6 * i + 1]]).collect();
+    Ok(Solution {
+        top_force,
+        lateral,
+        iterations,
+        relative_residual: relative,
+    })
+}
+
+/// The top layer moves down by `delta` over `duration` with v(t) = (δ/T)(1 − cos 2πt/T) (smooth
+/// at both ends), then stays; the bottom layer is fixed in z. With T a whole number of steps the
+/// engine's midpoint sampling of v integrates to δ exactly (up to round-off).
+#[derive(Debug, Clone, Copy)]
+struct HoldTop {
+    delta: f64,
+    duration: f64,
+}
+
+impl BoundaryCondition for HoldTop {
+    fn name(&self) -> &'static str {
+        "static-hold-top"
+    }
+
+    fn prescribed(&self, t: f64) -> Prescribed {
+        let v = if t < self.duration {
+            self.delta / self.duration
+                * (1.0 - (2.0 * std::f64::consts::PI * t / self.duration).cos())
+        } else {
+            0.0
+        };
+        let mut p = Prescribed::default();
+        p.velocity[BOTTOM as usize][2] = Some(0.0);
+        p.velocity[TOP as usize][2] = Some(-v);
+        p
+    }
+}
+
+fn solve_dynamic_relaxation(
+    op: &StaticOperator,
+    sample: &Sample,
+    material: &Material,
+    engine: &EngineParams,
+    fixed: &[bool],
+    x_p: &[f64],
+    params: &StaticParams,
+) -> Result<Solution, CoreError> {
+    // the same reference force norm ‖b‖ as the CG
+    let mut y = vec![0.0; op.n_dof()];
+    op.apply(x_p, &mut y);
+    mask(fixed, &mut y);
+    let bnorm = pdot(&y, &y).sqrt();
+    let elastic = EngineParams {
+        fracture: crate::fracture::Fracture::None,
+        ..*engine
+    };
+    let mut sim = Simulation::new(sample, material, &elastic)?;
+    let h = sample.loaded_length_m;
+    let dt = sim.dt_s();
+    let pulse_steps = ((2.0 * h / material.p_wave_speed()) / dt).ceil().max(1.0) as usize;
+    let bc = HoldTop {
+        delta: params.strain * h,
+        duration: pulse_steps as f64 * dt,
+    };
+    sim.set_boundary(Box::new(bc), &[&sample.bottom, &sample.top])?;
+    let inv_r = 1.0 / op.radius;
+    let mut ke_prev = 0.0;
+    let mut relative = f64::INFINITY;
+    let mut steps = 0usize;
+    while steps < params.max_iterations {
+        sim.step()?;
+        steps += 1;
+        if steps <= pulse_steps {
+            continue;
+        }
+        let ke = sim.energy().kinetic_j;
+        if ke < ke_prev {
+            let a = &mut sim.state_mut().automata;
+            a.velocity.fill([0.0; 3]);
+            a.angular_velocity.fill([0.0; 3]);
+            ke_prev = 0.0;
+        } else {
+            ke_prev = ke;
+        }
+        let a = &sim.state().automata;
+        let mut r2 = 0.0;
+        for i in 0..op.n {
+            for k in 0..3 {
+                if !fixed[6 * i + k] {
+                    r2 += a.force[i][k] * a.force[i][k];
+                }
+                let m = a.torque[i][k] * inv_r;
+                r2 += m * m;
+            }
+        }
+        relative = if bnorm > 0.0 { r2.sqrt() / bnorm } else { 0.0 };
+        if relative <= params.tolerance {
+            break;
+        }
+    }
+    if relative.is_nan() || relative > params.tolerance {
+        return Err(CoreError::NotConverged {
+            method: StaticMethod::DynamicRelaxation.name(),
+            iterations: steps,
+            relative_residual: relative,
+            tolerance: params.tolerance,
+        });
+    }
+    let a = &sim.state().automata;
+    let lateral = (0..op.n)
+        .map(|i| {
+            [
+                a.position[i][0] - sample.positions[i][0],
+                a.position[i][1] - sample.positions[i][1],
+            ]
+        })
+        .collect();
+    Ok(Solution {
+        top_force: sim.force_z_on(&sample.top),
+        lateral,
+        iterations: steps,
+        relative_residual: relative,
+    })
+}
