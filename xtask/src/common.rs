@@ -116,10 +116,20 @@ impl Preset {
 }
 
 /// Runs a preset's sweep into `out`, returns its results and the wall time of this call.
-pub fn sweep(preset: &Preset, out: &Path, parallel: usize) -> Result<(Vec<Value>, f64)> {
+/// `extra_sets` are appended to every run's overrides (e.g. `run.solver=static`), so results of
+/// other settings on disk are redone, not reused.
+pub fn sweep(
+    preset: &Preset,
+    out: &Path,
+    parallel: usize,
+    extra_sets: &[String],
+) -> Result<(Vec<Value>, f64)> {
     let start = std::time::Instant::now();
     let base = preset.base_scene()?;
-    let runs = preset.runs();
+    let mut runs = preset.runs();
+    for run in &mut runs {
+        run.sets.extend(extra_sets.iter().cloned());
+    }
     let options = SweepOptions {
         parallel_runs: parallel,
         threads_per_run: 1,

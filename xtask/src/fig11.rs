@@ -12,11 +12,23 @@ use crate::common;
 use crate::plot::{Figure, PALETTE, Series, save};
 use crate::porosity_figure::{self, FIG9, FIG10};
 
-pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
+/// `fig9_solver`: the solver of the Fig. 9 sweep (None: its default, static).
+pub fn run(
+    preset_name: &str,
+    out: &Path,
+    parallel: usize,
+    fig9_solver: Option<&str>,
+) -> Result<()> {
     std::fs::create_dir_all(out)?;
     let root = common::workspace_root().join("target/repro");
-    let e = porosity_figure::run(&FIG9, preset_name, &root.join("fig9"), parallel)?;
-    let s = porosity_figure::run(&FIG10, preset_name, &root.join("fig10"), parallel)?;
+    let e = porosity_figure::run(
+        &FIG9,
+        preset_name,
+        &root.join("fig9"),
+        parallel,
+        fig9_solver,
+    )?;
+    let s = porosity_figure::run(&FIG10, preset_name, &root.join("fig10"), parallel, None)?;
     let mut series = Vec::new();
     let mut md = String::from(
         "# Fig. 11 reproduction: modulus and strength against porosity (linear axes)\n\n",

@@ -13,7 +13,7 @@ use crate::plot::{Figure, PALETTE, Series, save};
 pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     let (preset, preset_path) = Preset::load("fig8", preset_name)?;
     std::fs::create_dir_all(out)?;
-    let (results, wall) = common::sweep(&preset, out, parallel)?;
+    let (results, wall) = common::sweep(&preset, out, parallel, &[])?;
     common::write_runs_csv(&out.join("data.csv"), &results)?;
     let mut series = Vec::new();
     let mut md = String::new();

@@ -11,6 +11,7 @@ mod fig7;
 mod fig8;
 mod plot;
 mod porosity_figure;
+mod tradeoff;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -37,6 +38,11 @@ struct ReproArgs {
     /// Runs executed at the same time (default: all cores).
     #[arg(long)]
     parallel: Option<usize>,
+    /// Solver of the modulus-only sweep (Fig. 9, and Fig. 9's part of fig11 / reproduce-all):
+    /// "static" (the default: quasi-static, no time steps) or "explicit" (the dynamic path).
+    /// Strength figures always run explicit dynamics.
+    #[arg(long)]
+    solver: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -55,6 +61,9 @@ enum Task {
     ReproduceFig11(ReproArgs),
     /// Figs. 6–11 in turn, then docs/results.md from their reports.
     ReproduceAll(ReproArgs),
+    /// Speed against accuracy: each knob's error against a reference run and its cost
+    /// (presets configs/repro/tradeoff-*.toml: "quick" also writes docs/speed-accuracy.md).
+    Tradeoff(ReproArgs),
 }
 
 fn main() -> Result<()> {
@@ -76,9 +85,13 @@ fn main() -> Result<()> {
         }
         Task::ReproduceFig11(a) => {
             let out = out_dir(&a, "fig11");
-            fig11::run(&a.preset, &out, parallel(a.parallel))
+            fig11::run(&a.preset, &out, parallel(a.parallel), a.solver.as_deref())
         }
         Task::ReproduceAll(a) => reproduce_all(&a),
+        Task::Tradeoff(a) => {
+            let out = out_dir(&a, "tradeoff");
+            tradeoff::run(&a.preset, &out, parallel(a.parallel))
+        }
     }
 }
 
@@ -97,7 +110,7 @@ fn reproduce_all(a: &ReproArgs) -> Result<()> {
     fig6::run(&a.preset, &repro.join("fig6"))?;
     fig7::run(&a.preset, &repro.join("fig7"), n)?;
     fig8::run(&a.preset, &repro.join("fig8"), n)?;
-    fig11::run(&a.preset, &repro.join("fig11"), n)?; // runs fig9 and fig10 too
+    fig11::run(&a.preset, &repro.join("fig11"), n, a.solver.as_deref())?; // runs fig9 and fig10 too
     let img = root.join("docs/img");
     std::fs::create_dir_all(&img)?;
     let mut md = format!(
@@ -166,7 +179,14 @@ fn porosity(spec: &porosity_figure::FigureSpec, a: ReproArgs) -> Result<()> {
             .join("target/repro")
             .join(spec.figure)
     });
-    porosity_figure::run(spec, &a.preset, &out, parallel(a.parallel)).map(|_| ())
+    porosity_figure::run(
+        spec,
+        &a.preset,
+        &out,
+        parallel(a.parallel),
+        a.solver.as_deref(),
+    )
+    .map(|_| ())
 }
 
 fn parallel(requested: Option<usize>) -> usize {
@@ -230,8 +250,8 @@ mod tests {
                 continue;
             };
             let (figure, preset) = stem.split_once('-').unwrap();
-            if figure == "fig7" {
-                continue; // its own preset format, parsed by fig7::run
+            if figure == "fig7" || figure == "tradeoff" {
+                continue; // their own preset formats, parsed by their tests
             }
             let (p, _) = super::common::Preset::load(figure, preset).unwrap();
             let base = p.base_scene().unwrap();
@@ -247,10 +267,39 @@ mod tests {
     }
 
     #[test]
+    fn tradeoff_smoke_preset_writes_table_plots_and_errors() {
+        let out = std::env::temp_dir().join(format!("mca-xtask-tradeoff-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        super::tradeoff::run("smoke", &out, 2).unwrap();
+        for file in [
+            "data.csv",
+            "table.md",
+            "tradeoff_e.png",
+            "tradeoff_strength.svg",
+            "speed-accuracy.md",
+        ] {
+            assert!(out.join(file).exists(), "{file} missing");
+        }
+        let csv = std::fs::read_to_string(out.join("data.csv")).unwrap();
+        // the reference compared with itself has no error column; a 4x faster loading rate
+        // must differ from the reference at least a little (the run is dynamic)
+        let fast: Vec<f64> = csv
+            .lines()
+            .filter(|l| l.contains("loading velocity"))
+            .filter_map(|l| l.rsplit(',').nth(1)?.parse().ok())
+            .collect();
+        assert!(
+            !fast.is_empty() && fast.iter().all(|e| *e > 0.0 && *e < 50.0),
+            "{fast:?}"
+        );
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    #[test]
     fn fig9_smoke_preset_writes_every_output() {
         let out = std::env::temp_dir().join(format!("mca-xtask-fig9-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);
-        super::porosity_figure::run(&super::porosity_figure::FIG9, "smoke", &out, 2).unwrap();
+        super::porosity_figure::run(&super::porosity_figure::FIG9, "smoke", &out, 2, None).unwrap();
         for file in ["data.csv", "fits.json", "fig9.png", "fig9.svg", "report.md"] {
             let len = std::fs::metadata(out.join(file))
                 .map(|m| m.len())
@@ -266,6 +315,32 @@ mod tests {
             m > 0.5 && m < 6.0,
             "a porous MCA brick softens with porosity: m = {m}"
         );
+        assert_eq!(
+            fits["solver"], "static",
+            "moduli only: the static path by default"
+        );
+        // the same samples through the dynamic path: both solve the same linear-elastic MCA
+        // model, so the relative moduli agree to the explicit path's own loading-rate error
+        // (0.5 m/s: within 1 % on these bricks; at 2 m/s the explicit E is 4 % low, measured)
+        let explicit = out.join("explicit");
+        let dynamic = super::porosity_figure::run(
+            &super::porosity_figure::FIG9,
+            "smoke",
+            &explicit,
+            2,
+            Some("explicit"),
+        )
+        .unwrap();
+        let static_points: Vec<serde_json::Value> = fits["points"].as_array().unwrap().clone();
+        for (p, q) in dynamic.points.iter().zip(&static_points) {
+            let s = q["mean"].as_f64().unwrap();
+            assert!(
+                (p.1 / s - 1.0).abs() < 0.03,
+                "C = {}: explicit {} static {s}",
+                p.0,
+                p.1
+            );
+        }
         std::fs::remove_dir_all(&out).unwrap();
     }
 }

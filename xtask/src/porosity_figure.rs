@@ -33,6 +33,8 @@ pub struct FigureSpec {
     pub field: &'static str,
     pub symbol: &'static str,
     pub laws: &'static [LawFit],
+    /// The figure needs moduli only, so the static solver can answer it (the default then).
+    pub moduli_only: bool,
 }
 
 pub const FIG9: FigureSpec = FigureSpec {
@@ -40,6 +42,7 @@ pub const FIG9: FigureSpec = FigureSpec {
     title: "Fig. 9: modulus against porosity",
     field: "e_eff_pa",
     symbol: "E/E0",
+    moduli_only: true,
     laws: &[
         LawFit {
             key: "power_c_le_0.5",
@@ -70,6 +73,7 @@ pub const FIG10: FigureSpec = FigureSpec {
     title: "Fig. 10: strength against porosity",
     field: "strength_pa",
     symbol: "σ/σ0",
+    moduli_only: false,
     laws: &[
         LawFit {
             key: "power_all",
@@ -106,10 +110,31 @@ pub struct Outcome {
     pub fits: Vec<Option<FitReport>>,
 }
 
-pub fn run(spec: &FigureSpec, preset_name: &str, out: &Path, parallel: usize) -> Result<Outcome> {
+/// `solver`: "static" or "explicit"; `None` picks static for moduli-only figures.
+pub fn run(
+    spec: &FigureSpec,
+    preset_name: &str,
+    out: &Path,
+    parallel: usize,
+    solver: Option<&str>,
+) -> Result<Outcome> {
+    let solver = solver.unwrap_or(if spec.moduli_only {
+        "static"
+    } else {
+        "explicit"
+    });
+    match solver {
+        "explicit" => {}
+        "static" if spec.moduli_only => {}
+        "static" => anyhow::bail!(
+            "--solver static: {} needs strengths, which only the explicit solver computes",
+            spec.figure
+        ),
+        other => anyhow::bail!("--solver {other}: allowed values are \"static\", \"explicit\""),
+    }
     let (preset, preset_path) = Preset::load(spec.figure, preset_name)?;
     std::fs::create_dir_all(out)?;
-    let (results, wall) = common::sweep(&preset, out, parallel)?;
+    let (results, wall) = common::sweep(&preset, out, parallel, &[format!("run.solver={solver}")])?;
     common::write_runs_csv(&out.join("data.csv"), &results)?;
     let points = common::relative_by_porosity(&results, spec.field);
     let max_c = points.iter().map(|p| p.0).fold(0.0, f64::max);
@@ -156,6 +181,7 @@ pub fn run(spec: &FigureSpec, preset_name: &str, out: &Path, parallel: usize) ->
         "figure": spec.figure,
         "quantity": spec.symbol,
         "preset": preset_name,
+        "solver": solver,
         "normalisation": "reference = the solid brick of the same size (same preset)",
         "log_space": true,
         "fits": fits_json,
@@ -241,9 +267,14 @@ pub fn run(spec: &FigureSpec, preset_name: &str, out: &Path, parallel: usize) ->
         common::run_seconds(&results),
         common::provenance()
     )?;
+    let solver_text = if solver == "static" {
+        "quasi-static elastic solve (`run.solver = \"static\"`, mca-core `solve_modulus`; `--solver explicit` for the dynamic path)"
+    } else {
+        "explicit dynamics (mca-core `run_compression`)"
+    };
     writeln!(
         md,
-        "Solver: explicit dynamics (mca-core). Reference = the solid brick of the same size. Fits of the means in log space (the paper plots log {}).\n",
+        "Solver: {solver_text}. Reference = the solid brick of the same size. Fits of the means in log space (the paper plots log {}).\n",
         spec.symbol
     )?;
     writeln!(

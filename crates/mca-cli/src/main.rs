@@ -24,6 +24,9 @@ enum Command {
     Percolation(commands::percolation::PercolationCommand),
     /// Run a uniaxial compression of a scene (the embedded default without a file).
     Run(commands::run::RunArgs),
+    /// The effective modulus and Poisson ratio of a scene from a quasi-static solve (no time
+    /// integration, no strength): `mca run` with `run.solver = "static"`.
+    Modulus(commands::run::RunArgs),
     /// Build the sample of a scene and report porosity, counts and pore clusters.
     Sample(commands::sample::SampleArgs),
     /// Fit a porosity law or a user formula to tabulated data (Levenberg–Marquardt).
@@ -41,6 +44,7 @@ fn main() {
     let result = match cli.command {
         Command::Percolation(cmd) => commands::percolation::execute(cmd),
         Command::Run(args) => commands::run::execute(args),
+        Command::Modulus(args) => commands::run::execute_with(args, true),
         Command::Sample(args) => commands::sample::execute(args),
         Command::Fit(args) => commands::fit::execute(args),
     };

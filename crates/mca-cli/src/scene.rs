@@ -114,6 +114,43 @@ pub struct OutputSection {
     pub vtk_every_steps: Option<u64>,
 }
 
+/// `[run]`: which solver answers the scene.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// "explicit" (the default: dynamics, modulus and strength) or "static" (modulus and
+    /// Poisson ratio only, from a quasi-static solve).
+    pub solver: Option<String>,
+}
+
+/// `[static]`: the quasi-static elastic solve (`run.solver = "static"`, `mca modulus`).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StaticSection {
+    pub strain: Option<f64>,
+    pub tolerance: Option<f64>,
+    pub max_iterations: Option<usize>,
+    pub method: Option<String>,
+}
+
+/// The solver of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Solver {
+    /// Explicit dynamics of the loading (mca_core::run_compression).
+    Explicit,
+    /// Quasi-static elastic solve (mca_core::solve_modulus): E_eff and ν_eff, no strength.
+    Static,
+}
+
+impl Solver {
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::Explicit => "explicit",
+            Solver::Static => "static",
+        }
+    }
+}
+
 /// Everything a compression run needs, resolved from a scene (defaults filled from mca-core).
 #[derive(Debug, Clone)]
 pub struct ResolvedRun {
@@ -122,6 +159,8 @@ pub struct ResolvedRun {
     pub engine: mca_core::EngineParams,
     pub loading: mca_core::CompressionScene,
     pub vtk_every_steps: u64,
+    pub solver: Solver,
+    pub static_params: mca_core::StaticParams,
 }
 
 impl ResolvedRun {
@@ -138,6 +177,8 @@ impl ResolvedRun {
         let f: FractureSection = scene.section("fracture")?;
         let a: AnalysisSection = scene.section("analysis")?;
         let o: OutputSection = scene.section("output")?;
+        let r: RunSection = scene.section("run")?;
+        let st: StaticSection = scene.section("static")?;
 
         let material = Material {
             young_modulus_pa: m.young_modulus_pa,
@@ -218,12 +259,43 @@ impl ResolvedRun {
             // snapshots are taken at progress reports: report at least that often
             loading.progress_every_steps = loading.progress_every_steps.min(vtk_every_steps);
         }
+        let solver = match r.solver.as_deref() {
+            None | Some("explicit") => Solver::Explicit,
+            Some("static") => Solver::Static,
+            Some(other) => {
+                return Err(input_error(format!(
+                    "run.solver = \"{other}\" is unknown: allowed values are \"explicit\", \"static\""
+                )));
+            }
+        };
+        let mut static_params = mca_core::StaticParams::default();
+        if let Some(v) = st.strain {
+            static_params.strain = v;
+        }
+        if let Some(v) = st.tolerance {
+            static_params.tolerance = v;
+        }
+        if let Some(v) = st.max_iterations {
+            static_params.max_iterations = v;
+        }
+        if let Some(name) = &st.method {
+            static_params.method = mca_core::StaticMethod::from_name(name).ok_or_else(|| {
+                input_error(format!(
+                    "static.method = \"{name}\" is unknown: allowed values are \"cg\", \"dynamic-relaxation\""
+                ))
+            })?;
+        }
+        static_params
+            .validate()
+            .map_err(|e| input_error(e.to_string()))?;
         Ok(ResolvedRun {
             sample,
             material,
             engine,
             loading,
             vtk_every_steps,
+            solver,
+            static_params,
         })
     }
 }
@@ -252,7 +324,7 @@ pub struct Scene {
 
 /// The sections every scene may have. Anything else at the top level is an error.
 const SECTIONS: &[&str] = &[
-    "sample", "material", "loading", "engine", "fracture", "analysis", "output",
+    "run", "sample", "material", "loading", "engine", "fracture", "analysis", "output", "static",
 ];
 
 impl Scene {

@@ -14,11 +14,11 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::Value;
 
-use crate::commands::run::summary_json;
+use crate::commands::run::{static_summary_json, summary_json};
 use crate::commands::sample::build_sample;
 use crate::output::atomic::write_atomic;
 use crate::output::diagram;
-use crate::scene::{ResolvedRun, Scene};
+use crate::scene::{ResolvedRun, Scene, Solver};
 
 /// One run of a sweep: an id (file-name safe) and the `--set` overrides applied to the base scene.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,11 +54,15 @@ pub fn result_path(dir: &Path, id: &str) -> PathBuf {
     dir.join("runs").join(format!("{id}.json"))
 }
 
-/// A finished result: parses, has `"complete": true` and the id it should have.
-fn valid_result(path: &Path, id: &str) -> Option<Value> {
+/// A finished result of this run: parses, has `"complete": true`, the id it should have and
+/// the same overrides (a run whose overrides changed, e.g. another solver, is redone).
+fn valid_result(path: &Path, run: &RunSpec) -> Option<Value> {
     let text = std::fs::read_to_string(path).ok()?;
     let v: Value = serde_json::from_str(&text).ok()?;
-    (v["complete"] == Value::Bool(true) && v["run_id"] == Value::String(id.to_string()))
+    let same_sets = serde_json::to_value(&run.sets).ok()? == v["overrides"];
+    (v["complete"] == Value::Bool(true)
+        && v["run_id"] == Value::String(run.id.clone())
+        && same_sets)
         .then_some(v)
 }
 
@@ -94,7 +98,7 @@ pub fn run_sweep(
         prepared.push((run, scene, resolved));
     }
     let todo: Vec<usize> = (0..runs.len())
-        .filter(|&k| valid_result(&result_path(dir, &runs[k].id), &runs[k].id).is_none())
+        .filter(|&k| valid_result(&result_path(dir, &runs[k].id), &runs[k]).is_none())
         .collect();
     let bar = if options.progress && std::io::stderr().is_terminal() {
         let bar = ProgressBar::new(runs.len() as u64);
@@ -162,6 +166,22 @@ pub fn run_sweep(
 
 fn run_one(run: &RunSpec, scene: &Scene, resolved: &ResolvedRun, dir: &Path) -> Result<()> {
     let sample = build_sample(&resolved.sample)?;
+    if resolved.solver == Solver::Static {
+        let report = mca_core::solve_modulus(
+            &sample,
+            &resolved.material,
+            &resolved.engine,
+            &resolved.static_params,
+        )?;
+        let mut summary = static_summary_json(&report, &sample, scene, resolved);
+        summary["run_id"] = Value::String(run.id.clone());
+        summary["overrides"] = serde_json::to_value(&run.sets)?;
+        write_atomic(
+            &result_path(dir, &run.id),
+            serde_json::to_string_pretty(&summary)?.as_bytes(),
+        )?;
+        return Ok(());
+    }
     let compression = mca_core::compression::CompressionRun::new(
         &sample,
         &resolved.material,
@@ -290,6 +310,30 @@ velocity_m_s = 2
         let csv = std::fs::read_to_string(dir.join("data.csv")).unwrap();
         assert_eq!(csv.lines().count(), 3);
         assert!(csv.starts_with("run_id,porosity,e_eff_pa,sample.n_automata\nsolid,0"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_run_whose_overrides_changed_is_redone() {
+        let dir = std::env::temp_dir().join(format!("mca-sweep-sets-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let base = Scene::parse(TINY, "tiny".into()).unwrap();
+        let opts = SweepOptions {
+            parallel_runs: 1,
+            threads_per_run: 1,
+            progress: false,
+        };
+        let run = |seed: u64| RunSpec {
+            id: "c20".into(),
+            sets: vec!["sample.porosity=0.2".into(), format!("sample.seed={seed}")],
+        };
+        let first = run_sweep(&base, &[run(1)], &dir, &opts).unwrap();
+        let second = run_sweep(&base, &[run(2)], &dir, &opts).unwrap();
+        assert_eq!(second[0]["overrides"][1], "sample.seed=2");
+        assert_ne!(
+            first[0]["e_eff_pa"], second[0]["e_eff_pa"],
+            "another pore placement, another modulus"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

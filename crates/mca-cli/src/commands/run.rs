@@ -29,7 +29,7 @@ use crate::output::atomic::write_atomic;
 use crate::output::diagram;
 use crate::output::vtk::{VtkSnapshot, write_pvd, write_vtu};
 
-use crate::scene::{ResolvedRun, Scene};
+use crate::scene::{ResolvedRun, Scene, Solver};
 
 #[derive(Args)]
 pub struct RunArgs {
@@ -53,6 +53,11 @@ pub struct RunArgs {
 }
 
 pub fn execute(args: RunArgs) -> Result<()> {
+    execute_with(args, false)
+}
+
+/// `mca run`, or `mca modulus` when `force_static` (the scene's solver becomes "static").
+pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
     let mut scene = Scene::load(args.scene.as_deref())?;
     scene.apply_sets(&args.sets)?;
     if let Some(t) = args.threads {
@@ -61,8 +66,19 @@ pub fn execute(args: RunArgs) -> Result<()> {
     if let Some(v) = args.vtk {
         scene.apply_sets(&[format!("output.vtk_every_steps={v}")])?;
     }
+    if force_static {
+        scene.apply_sets(&["run.solver=static".to_string()])?;
+    }
     let resolved = ResolvedRun::from_scene(&scene)?;
     let sample = build_sample(&resolved.sample)?;
+    if resolved.solver == Solver::Static {
+        if resolved.vtk_every_steps > 0 {
+            return Err(input_error(
+                "output.vtk_every_steps / --vtk: the static solver has no time steps to snapshot; use run.solver = \"explicit\"",
+            ));
+        }
+        return execute_static(&args, &scene, &resolved, &sample);
+    }
     let run = CompressionRun::new(
         &sample,
         &resolved.material,
@@ -120,6 +136,117 @@ pub fn execute(args: RunArgs) -> Result<()> {
         )),
         _ => Ok(()),
     }
+}
+
+/// The static path: validate, solve, write `scene.toml` and `summary.json` (no diagram: there
+/// is no loading history), print.
+fn execute_static(
+    args: &RunArgs,
+    scene: &Scene,
+    resolved: &ResolvedRun,
+    sample: &Sample,
+) -> Result<()> {
+    resolved
+        .material
+        .validate()
+        .and_then(|()| resolved.engine.validate())
+        .map_err(|e| input_error(e.to_string()))?;
+    let out = args.out.clone();
+    std::fs::create_dir_all(&out).map_err(|e| {
+        input_error(format!(
+            "--out {}: cannot create directory: {e}",
+            out.display()
+        ))
+    })?;
+    write_atomic(&out.join("scene.toml"), scene_text(scene).as_bytes())
+        .with_context(|| format!("writing {}", out.join("scene.toml").display()))?;
+    let report = mca_core::solve_modulus(
+        sample,
+        &resolved.material,
+        &resolved.engine,
+        &resolved.static_params,
+    );
+    let summary = match &report {
+        Ok(r) => static_summary_json(r, sample, scene, resolved),
+        Err(e) => json!({
+            "complete": false,
+            "solver": "static",
+            "error": e.to_string(),
+            "sample": sample_json(sample),
+            "scene_source": scene.source,
+            "scene": serde_json::to_value(&scene.table).unwrap_or(Value::Null),
+        }),
+    };
+    let text = serde_json::to_string_pretty(&summary)?;
+    write_atomic(&out.join("summary.json"), text.as_bytes())
+        .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
+    let report = report.map_err(|e| {
+        anyhow::anyhow!(
+            "{e}; summary marked incomplete in {}",
+            out.join("summary.json").display()
+        )
+    })?;
+    if args.json {
+        println!("{text}");
+    } else {
+        println!(
+            "static solve complete: {} iterations of {} ({:.2} s), relative residual {:.1e}",
+            report.iterations, report.method, report.wall_s, report.relative_residual
+        );
+        println!(
+            "  automata             {} ({} pairs, porosity {:.4})",
+            report.n_automata, report.n_pairs, report.porosity
+        );
+        println!(
+            "  E_eff                {:.3} GPa ({:.4} E0)",
+            report.e_eff_pa / 1e9,
+            report.e_eff_pa / resolved.material.young_modulus_pa
+        );
+        println!("  nu_eff               {:.4}", report.nu_eff);
+        println!("  output               {}", out.display());
+    }
+    Ok(())
+}
+
+/// The summary of a static solve: the modulus fields of the explicit summary (strength and
+/// step fields are null: not computed), the solver's own figures, the sample and the scene.
+pub fn static_summary_json(
+    r: &mca_core::StaticReport,
+    sample: &Sample,
+    scene: &Scene,
+    resolved: &ResolvedRun,
+) -> Value {
+    json!({
+        "complete": r.converged,
+        "solver": "static",
+        "stop_reason": "converged",
+        "error": Value::Null,
+        "e_eff_pa": finite_or_null(r.e_eff_pa),
+        "nu_eff": finite_or_null(r.nu_eff),
+        "e_eff_rel": finite_or_null(r.e_eff_pa / resolved.material.young_modulus_pa),
+        "strength_pa": Value::Null,
+        "strain_at_peak": Value::Null,
+        "applied_strain": resolved.static_params.strain,
+        "static_method": r.method,
+        "iterations": r.iterations,
+        "relative_residual": r.relative_residual,
+        "tolerance": resolved.static_params.tolerance,
+        "porosity": r.porosity,
+        "n_automata": r.n_automata,
+        "n_pairs": r.n_pairs,
+        "n_dof": r.n_dof,
+        "steps": 0,
+        "stress_area_m2": r.stress_area_m2,
+        "loaded_length_m": r.loaded_length_m,
+        "wall_s": r.wall_s,
+        "threads": r.threads,
+        "seed": r.seed,
+        "surface_rule": r.surface_rule,
+        "sample": sample_json(sample),
+        "scene_source": scene.source,
+        "scene": serde_json::to_value(&scene.table).unwrap_or(Value::Null),
+        "mca_version": env!("CARGO_PKG_VERSION"),
+    })
 }
 
 fn scene_text(scene: &Scene) -> String {
@@ -350,6 +477,7 @@ pub fn summary_json(
     let scene_json = serde_json::to_value(&scene.table).unwrap_or(Value::Null);
     json!({
         "complete": report.complete,
+        "solver": "explicit",
         "stop_reason": stop_name(report.stop),
         "error": report.error.as_ref().map(|e| e.to_string()),
         "e_eff_pa": finite_or_null(s.e_eff_pa),
