@@ -11,6 +11,8 @@ mod fig7;
 mod fig8;
 mod plot;
 mod porosity_figure;
+mod savings;
+mod solver_check;
 mod tradeoff;
 
 use std::fmt::Write as _;
@@ -64,6 +66,19 @@ enum Task {
     /// Speed against accuracy: each knob's error against a reference run and its cost
     /// (presets configs/repro/tradeoff-*.toml: "quick" also writes docs/speed-accuracy.md).
     Tradeoff(ReproArgs),
+    /// What modelling only what a scene requires saves, measured run against run
+    /// (writes docs/savings.md).
+    Savings,
+    /// The static path against the explicit path on the solid 10 µm brick and a C = 0.3,
+    /// 30 µm sample: moduli and median wall times side by side (writes docs/solver-check.md).
+    SolverCheck {
+        /// Repeats of each path (the report gives medians).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Threads of each run.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
 }
 
 fn main() -> Result<()> {
@@ -88,6 +103,12 @@ fn main() -> Result<()> {
             fig11::run(&a.preset, &out, parallel(a.parallel), a.solver.as_deref())
         }
         Task::ReproduceAll(a) => reproduce_all(&a),
+        Task::Savings => savings::run(&common::workspace_root().join("target/repro/savings")),
+        Task::SolverCheck { repeats, threads } => solver_check::run(
+            &common::workspace_root().join("target/repro/solver-check"),
+            repeats,
+            threads,
+        ),
         Task::Tradeoff(a) => {
             let out = out_dir(&a, "tradeoff");
             tradeoff::run(&a.preset, &out, parallel(a.parallel))

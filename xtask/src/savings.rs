@@ -1,0 +1,170 @@
+//! `cargo xtask savings`: what "model only what a scene requires" saves, measured. Each row runs
+//! one sample twice, with and without the saving, one thread, in one process:
+//! - an elastic-only scene skips the fracture stage (strength `inf`) against a strength so high
+//!   that nothing breaks but every pair is still checked (1e30 Pa): same answer, less work;
+//! - a strength run stops once the stress has dropped below half its peak
+//!   (`loading.stop_drop_fraction = 0.5`, the default) against running on to the maximum strain;
+//! - solid fragments not connected to both loading layers are removed before the run
+//!   (`sample.remove_fragments`, the default) against simulating them;
+//! - the modulus from the static solver against the explicit elastic loading.
+//!
+//! Writes `target/repro/savings/report.md` and `docs/savings.md`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use mca_cli::commands::sample::build_sample;
+use mca_cli::scene::{ResolvedRun, Scene, Solver};
+use serde_json::Value;
+
+use crate::common;
+
+const BASE: &str = r#"
+[sample]
+packing = "fcc"
+diameter_m = 1e-6
+base = 10
+height = 15
+seed = 1
+[material]
+young_modulus_pa = 80e9
+poisson_ratio = 0.3
+density_kg_m3 = 6000
+strength_pa = 2e9
+[engine]
+threads = 1
+"#;
+
+struct Saving {
+    name: &'static str,
+    with: &'static [&'static str],
+    without: &'static [&'static str],
+    /// The summary field that must agree between the two runs.
+    same: &'static str,
+}
+
+const SAVINGS: &[Saving] = &[
+    Saving {
+        name: "elastic-only scene skips the fracture stage (C = 0.3, to 0.4 % strain)",
+        with: &[
+            "sample.porosity=0.3",
+            "material.strength_pa=inf",
+            "loading.max_strain=0.004",
+        ],
+        without: &[
+            "sample.porosity=0.3",
+            "material.strength_pa=1e30",
+            "loading.max_strain=0.004",
+        ],
+        same: "e_eff_pa",
+    },
+    Saving {
+        name: "strength run stops at half the peak (C = 0.3) instead of at 5 % strain",
+        with: &["sample.porosity=0.3", "loading.max_strain=0.05"],
+        without: &[
+            "sample.porosity=0.3",
+            "loading.max_strain=0.05",
+            "loading.stop_drop_fraction=0",
+        ],
+        same: "strength_pa",
+    },
+    Saving {
+        name: "fragments not connected to both loading layers removed (C = 0.5, to 0.4 %)",
+        with: &[
+            "sample.porosity=0.5",
+            "material.strength_pa=inf",
+            "loading.max_strain=0.004",
+        ],
+        without: &[
+            "sample.porosity=0.5",
+            "material.strength_pa=inf",
+            "loading.max_strain=0.004",
+            "sample.remove_fragments=false",
+        ],
+        same: "e_eff_pa",
+    },
+    Saving {
+        name: "modulus by the static solver instead of the explicit elastic loading (C = 0.3)",
+        with: &[
+            "sample.porosity=0.3",
+            "material.strength_pa=inf",
+            "run.solver=static",
+        ],
+        without: &[
+            "sample.porosity=0.3",
+            "material.strength_pa=inf",
+            "loading.max_strain=0.004",
+        ],
+        same: "e_eff_pa",
+    },
+];
+
+fn run_one(sets: &[&str]) -> Result<Value> {
+    let mut scene = Scene::parse(BASE, "savings".into())?;
+    scene.apply_sets(&sets.iter().map(|s| s.to_string()).collect::<Vec<_>>())?;
+    let resolved = ResolvedRun::from_scene(&scene)?;
+    let sample = build_sample(&resolved.sample)?;
+    if resolved.solver == Solver::Static {
+        let r = mca_core::solve_modulus(
+            &sample,
+            &resolved.material,
+            &resolved.engine,
+            &resolved.static_params,
+        )?;
+        return Ok(mca_cli::commands::run::static_summary_json(
+            &r, &sample, &scene, &resolved,
+        ));
+    }
+    let report = mca_core::run_compression(
+        &sample,
+        &resolved.material,
+        &resolved.engine,
+        &resolved.loading,
+        &mut mca_core::NoObserver,
+    )?;
+    anyhow::ensure!(report.error.is_none(), "run failed: {:?}", report.error);
+    Ok(mca_cli::commands::run::summary_json(
+        &report, &sample, &scene, &resolved, 0, 0,
+    ))
+}
+
+pub fn run(out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out)?;
+    let mut md = String::from("# Model only what a scene requires: the savings, measured\n\n");
+    writeln!(
+        md,
+        "`cargo xtask savings`; {}. Base 10 d × 15 d fcc bricks (seed 1), one thread, each pair of runs back to back in one process.\n\n| saving | automata with / without | steps with / without | fracture stage s with / without | wall s with / without | saved | same answer? |\n| --- | --- | --- | --- | --- | --- | --- |",
+        common::provenance()
+    )?;
+    for s in SAVINGS {
+        eprintln!("{}", s.name);
+        let with = run_one(s.with).with_context(|| s.name)?;
+        let without = run_one(s.without).with_context(|| s.name)?;
+        let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+        let (tw, two) = (f(&with, "wall_s"), f(&without, "wall_s"));
+        let (a, b) = (f(&with, s.same), f(&without, s.same));
+        writeln!(
+            md,
+            "| {} | {} / {} | {} / {} | {:.3} / {:.3} | {tw:.2} / {two:.2} | {:.0} % ({:.1}×) | {} {:.4e} / {:.4e} ({:+.2} %) |",
+            s.name,
+            with["n_automata"],
+            without["n_automata"],
+            with["steps"],
+            without["steps"],
+            with["stage_seconds"]["fracture"].as_f64().unwrap_or(0.0),
+            without["stage_seconds"]["fracture"].as_f64().unwrap_or(0.0),
+            100.0 * (1.0 - tw / two),
+            two / tw,
+            s.same,
+            a,
+            b,
+            100.0 * (a / b - 1.0)
+        )?;
+    }
+    md.push_str("\nOutputs are computed only when asked for: VTK snapshots only with `--vtk` / `output.vtk_every_steps`, the static path writes no diagram, and sweeps keep the diagram of each run but no snapshots.\n");
+    std::fs::write(out.join("report.md"), &md)?;
+    std::fs::write(common::workspace_root().join("docs/savings.md"), &md)?;
+    print!("{md}");
+    Ok(())
+}
