@@ -5,8 +5,16 @@
 //!  [--predictor two-pass]`
 //!
 //! Prints one line per (base, method): n, iterations, wall s, E_eff, E_eff/E0, ν_eff, residual.
+//! The method `direct` (example only, not a [`StaticMethod`]) assembles
+//! [`StaticOperator::assembled`] and factors it with faer 0.24's sparse Cholesky (LLᵀ for ν = 0,
+//! where there is no mean-stress coupling; LDLᵀ of the quasi-definite augmented system in
+//! (u, θ, σm) otherwise), AMD ordering, sequential; it prints the factor size too.
 
-use mca_core::{EngineParams, Material, StaticMethod, StaticParams, SurfaceRule, solve_modulus};
+use std::time::Instant;
+
+use mca_core::{
+    EngineParams, Material, StaticMethod, StaticOperator, StaticParams, SurfaceRule, solve_modulus,
+};
 use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
 
 fn main() {
@@ -21,9 +29,11 @@ fn main() {
         .split(',')
         .map(|s| s.parse().expect("--base"))
         .collect();
-    let methods: Vec<StaticMethod> = get("--methods")
-        .unwrap_or_else(|| "cg,dynamic-relaxation".into())
+    let names = get("--methods").unwrap_or_else(|| "cg,dynamic-relaxation".into());
+    let with_direct = names.split(',').any(|s| s == "direct");
+    let methods: Vec<StaticMethod> = names
         .split(',')
+        .filter(|s| *s != "direct")
         .map(|s| StaticMethod::from_name(s).expect("--methods"))
         .collect();
     let threads: usize = get("--threads").map_or(1, |s| s.parse().expect("--threads"));
@@ -52,6 +62,15 @@ fn main() {
             height: 1.5 * base,
         };
         let sample = Sample::build(brick, PoreSpec::default()).expect("sample");
+        if with_direct {
+            let engine = EngineParams {
+                threads,
+                surface_rule: rule,
+                predictor,
+                ..EngineParams::default()
+            };
+            direct(&sample, &material, &engine, base);
+        }
         for &method in &methods {
             let engine = EngineParams {
                 threads,
@@ -88,4 +107,152 @@ fn main() {
             }
         }
     }
+}
+
+/// The sparse-direct comparison: assemble, pin the rigid modes, factor with faer, solve, check.
+fn direct(sample: &Sample, material: &Material, engine: &EngineParams, base: f64) {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+    use faer::linalg::cholesky::llt::factor::LltRegularization;
+    use faer::sparse::linalg::cholesky::{SymmetricOrdering, factorize_symbolic_cholesky};
+    use faer::sparse::{SparseColMat, Triplet};
+    use faer::{Conj, Mat, Par, Side};
+
+    let strain = 1e-4;
+    let t0 = Instant::now();
+    let op = StaticOperator::new(sample, material, engine).expect("operator");
+    let n = op.n_automata();
+    let (dim, trip) = op.assembled();
+    let coupled = dim > 6 * n;
+    let h = sample.loaded_length_m;
+    let mut fixed = vec![false; dim];
+    let mut x_p = vec![0.0; dim];
+    for &a in &sample.bottom {
+        fixed[6 * a as usize + 2] = true;
+    }
+    for &a in &sample.top {
+        fixed[6 * a as usize + 2] = true;
+        x_p[6 * a as usize + 2] = -strain * h;
+    }
+    let bc_fixed = fixed.clone();
+    // pin the rigid modes: x, y of one bottom automaton, y of another on the same row
+    let a0 = sample.bottom[0] as usize;
+    let p0 = sample.positions[a0];
+    let a1 = sample
+        .bottom
+        .iter()
+        .map(|&a| a as usize)
+        .filter(|&a| (sample.positions[a][1] - p0[1]).abs() < 1e-3 * sample.brick.diameter_m)
+        .max_by(|&a, &b| {
+            let da = (sample.positions[a][0] - p0[0]).abs();
+            let db = (sample.positions[b][0] - p0[0]).abs();
+            da.total_cmp(&db)
+        })
+        .expect("a second bottom automaton");
+    fixed[6 * a0] = true;
+    fixed[6 * a0 + 1] = true;
+    fixed[6 * a1 + 1] = true;
+    let mut rhs = Mat::<f64>::zeros(dim, 1);
+    for &(r, c, v) in &trip {
+        rhs[(r, 0)] -= v * x_p[c];
+    }
+    let mut kept: Vec<Triplet<usize, usize, f64>> = trip
+        .iter()
+        .filter(|&&(r, c, _)| !fixed[r] && !fixed[c])
+        .map(|&(r, c, v)| Triplet::new(r, c, v))
+        .collect();
+    for d in 0..dim {
+        if fixed[d] {
+            kept.push(Triplet::new(d, d, 1.0));
+            rhs[(d, 0)] = 0.0;
+        }
+    }
+    let a = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &kept).expect("matrix");
+    let nnz_a = a.compute_nnz();
+    let assemble_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let symbolic = factorize_symbolic_cholesky(
+        a.symbolic(),
+        Side::Lower,
+        SymmetricOrdering::Amd,
+        Default::default(),
+    )
+    .expect("symbolic");
+    let mut values = vec![0.0f64; symbolic.len_val()];
+    let par = Par::Seq;
+    let mut buf = MemBuffer::new(
+        symbolic
+            .factorize_numeric_ldlt_scratch::<f64>(par, Default::default())
+            .or(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default())),
+    );
+    let stack = MemStack::new(&mut buf);
+    let mut solve_buf = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, par));
+    let solve_stack = MemStack::new(&mut solve_buf);
+    let kind;
+    let mut factor_s = 0.0;
+    let mut solve_s = 0.0;
+    if coupled {
+        kind = "direct-ldlt";
+        let ldlt = symbolic
+            .factorize_numeric_ldlt(
+                &mut values,
+                a.as_ref(),
+                Side::Lower,
+                LdltRegularization::default(),
+                par,
+                stack,
+                Default::default(),
+            )
+            .expect("ldlt");
+        factor_s = t1.elapsed().as_secs_f64();
+        let t2 = Instant::now();
+        ldlt.solve_in_place_with_conj(Conj::No, rhs.as_mut(), par, solve_stack);
+        solve_s += t2.elapsed().as_secs_f64();
+    } else {
+        kind = "direct-llt";
+        let llt = symbolic
+            .factorize_numeric_llt(
+                &mut values,
+                a.as_ref(),
+                Side::Lower,
+                LltRegularization::default(),
+                par,
+                stack,
+                Default::default(),
+            )
+            .expect("llt");
+        factor_s = factor_s.max(t1.elapsed().as_secs_f64());
+        let t2 = Instant::now();
+        llt.solve_in_place_with_conj(Conj::No, rhs.as_mut(), par, solve_stack);
+        solve_s += t2.elapsed().as_secs_f64();
+    }
+    // check with the matrix-free operator
+    let x: Vec<f64> = (0..6 * n).map(|d| x_p[d] + rhs[(d, 0)]).collect();
+    let mut y = vec![0.0; 6 * n];
+    op.apply(&x, &mut y);
+    let mut b = vec![0.0; 6 * n];
+    op.apply(&x_p[..6 * n], &mut b);
+    let (mut r2, mut b2) = (0.0, 0.0);
+    for d in 0..6 * n {
+        if !bc_fixed[d] {
+            r2 += y[d] * y[d];
+            b2 += b[d] * b[d];
+        }
+    }
+    let top: f64 = sample.top.iter().map(|&a| -y[6 * a as usize + 2]).sum();
+    let e = top / sample.nominal_area_m2() / strain;
+    println!(
+        "{:<18} {:>5} {:>6} {:>12} {:>10.2} {:>15.6e} {:>6.4} {:>8} {:>10.2e} {:>8}   dim {dim}, nnz(A) {nnz_a}, nnz(L) {}, assemble {assemble_s:.2} s, factor {factor_s:.2} s, solve {solve_s:.3} s",
+        kind,
+        base,
+        n,
+        1,
+        t0.elapsed().as_secs_f64(),
+        e,
+        e / material.young_modulus_pa,
+        "-",
+        (r2 / b2).sqrt(),
+        1,
+        symbolic.len_val(),
+    );
 }

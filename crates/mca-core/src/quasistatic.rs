@@ -515,6 +515,85 @@ impl StaticOperator {
         ws.inner_iterations += iterations;
     }
 
+    /// The assembled operator as (dimension, triplets (row, column, value)), for direct solvers.
+    ///
+    /// Unknowns: x (6 per automaton, as [`StaticOperator::apply`]) and, when the mean-stress
+    /// coupling is on (D ≠ 0), the scaled mean stresses σ̂_i = σm_i / (G/R) (metres, so that the
+    /// blocks have comparable magnitudes). The matrix is the symmetric augmented system
+    /// [[K₀, k C], [k Cᵀ, −½D S₀ k H′]] (k = G/R, K₀ the local stiffness with D = 0, C the force of
+    /// a unit mean stress); its Schur complement on x is `apply`. It is quasi-definite for
+    /// 0 < D < 1 (indefinite: a Cholesky factorisation fails; LDLᵀ exists for any ordering).
+    /// Boundary conditions are not applied. Duplicates are summed by the consumer.
+    pub fn assembled(&self) -> (usize, Vec<(usize, usize, f64)>) {
+        let coupled = self.half_d != 0.0;
+        let dim = if coupled { 7 * self.n } else { 6 * self.n };
+        let mut t = Vec::with_capacity(self.first.len() * (144 + 16) + 2 * self.n);
+        let k = self.g_over_r;
+        let inv_r = 1.0 / self.radius;
+        for q in 0..self.first.len() {
+            let (i, j) = (self.first[q] as usize, self.second[q] as usize);
+            let n = self.normal[q];
+            let dofs = |e: usize| if e < 6 { 6 * i + e } else { 6 * j + e - 6 };
+            for col in 0..12 {
+                let mut e = [0.0; 12];
+                e[col] = 1.0;
+                let (ui, wi) = ([e[0], e[1], e[2]], [e[3], e[4], e[5]]);
+                let (uj, wj) = ([e[6], e[7], e[8]], [e[9], e[10], e[11]]);
+                let du = sub(uj, ui);
+                let pf = self.pair_force(q, k * dot(n, du), du, wi, wj);
+                let fp = [pf[0], pf[1], pf[2]];
+                let sm = [pf[3], pf[4], pf[5]];
+                let arm = scale(cross(n, fp), self.half_r[q]);
+                let ti = add(sm, arm);
+                let tj = add(scale(sm, -1.0), arm);
+                for r in 0..3 {
+                    for (row, v) in [
+                        (6 * i + r, -fp[r]),
+                        (6 * i + 3 + r, -ti[r] * inv_r),
+                        (6 * j + r, fp[r]),
+                        (6 * j + 3 + r, -tj[r] * inv_r),
+                    ] {
+                        if v != 0.0 {
+                            t.push((row, dofs(col), v));
+                        }
+                    }
+                }
+            }
+            if coupled {
+                // a unit σm at either end: s = ½D, force S s n on first, −S s n on second
+                let c = self.area[q] * self.half_d * k;
+                for e in [i, j] {
+                    let col = 6 * self.n + e;
+                    for r in 0..3 {
+                        for (row, v) in [(6 * i + r, -c * n[r]), (6 * j + r, c * n[r])] {
+                            t.push((row, col, v));
+                            t.push((col, row, v));
+                        }
+                    }
+                }
+                // −½D S₀ k H′, H′ = diag(h) − ½D P A Pᵀ
+                let w = self.half_d * (self.area[q] / self.area_factor[q]) * k;
+                let a = self.area_factor[q];
+                let (ri, rj) = (6 * self.n + i, 6 * self.n + j);
+                for (row, col) in [(ri, ri), (rj, rj), (ri, rj), (rj, ri)] {
+                    t.push((row, col, w * self.half_d * a));
+                }
+            }
+        }
+        if coupled {
+            let s0 = self.area.first().zip(self.area_factor.first());
+            let s0 = s0.map_or(0.0, |(s, a)| s / a);
+            for i in 0..self.n {
+                t.push((
+                    6 * self.n + i,
+                    6 * self.n + i,
+                    -self.half_d * s0 * k * self.h[i],
+                ));
+            }
+        }
+        (dim, t)
+    }
+
     /// The 6×6 block-Jacobi preconditioner of the local (D = 0) stiffness, with the fixed
     /// degrees of freedom (`fixed[dof]`) decoupled, as row-major inverses.
     fn block_jacobi(&self, fixed: &[bool]) -> Vec<[f64; 36]> {

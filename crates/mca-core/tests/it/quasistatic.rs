@@ -382,3 +382,40 @@ fn errors_are_typed_and_name_their_key() {
     );
     assert_eq!(StaticMethod::from_name("lu"), None);
 }
+
+/// The assembled augmented matrix (for direct solvers) is symmetric and its Schur complement on
+/// (u, Rθ) is the matrix-free operator (dense check on a small brick, ν = 0.3 and ν = 0).
+#[test]
+fn assembled_system_matches_the_operator() {
+    use nalgebra::{DMatrix, DVector};
+    let sample = fcc(3.0, 4.0, 0.0, 1);
+    for nu in [0.3, 0.0] {
+        let op = StaticOperator::new(&sample, &with_nu(nu), &EngineParams::default()).unwrap();
+        let (dim, trip) = op.assembled();
+        let nx = op.n_dof();
+        assert_eq!(dim, if nu == 0.0 { nx } else { nx + op.n_automata() });
+        let mut a = DMatrix::<f64>::zeros(dim, dim);
+        for (r, c, v) in trip {
+            a[(r, c)] += v;
+        }
+        let asym = (&a - a.transpose()).amax();
+        assert!(asym <= 1e-12 * a.amax(), "asymmetry {asym:e}");
+        let s = if dim > nx {
+            let axx = a.view((0, 0), (nx, nx));
+            let axs = a.view((0, nx), (nx, dim - nx));
+            let ass = a.view((nx, nx), (dim - nx, dim - nx)).clone_owned();
+            let inv = ass.try_inverse().unwrap();
+            axx - axs * inv * axs.transpose()
+        } else {
+            a.clone()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let v: Vec<f64> = (0..nx).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut kv = vec![0.0; nx];
+        op.apply(&v, &mut kv);
+        let dense = &s * DVector::from_vec(v);
+        let kv = DVector::from_vec(kv);
+        let rel = (&dense - &kv).norm() / kv.norm();
+        assert!(rel < 1e-10, "ν {nu}: relative difference {rel:e}");
+    }
+}
