@@ -122,20 +122,28 @@ pub enum StopReason {
     MaxSteps,
     /// The observer asked to stop.
     Cancelled,
-    /// The state became non-finite (see [`RunReport::error`]).
+    /// The state became non-finite, or the energy balance showed a finite blow-up
+    /// ([`CoreError::EnergyRunaway`]); see [`RunReport::error`].
     NonFinite,
 }
 
 /// The summary of a run.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Summary {
-    /// Effective Young's modulus (slope of the first linear part), Pa. NaN if the window held < 3 rows.
+    /// Effective Young's modulus (slope of the first linear part), Pa. NaN if the window held
+    /// < 3 rows or the run failed ([`RunReport::error`]; so are ν_eff, strength and its strain).
     pub e_eff_pa: f64,
     /// Effective Poisson's ratio over the same window.
     pub nu_eff: f64,
     /// Strain window of the fit.
     pub fit_strain_window: [f64; 2],
     pub fit_rows: usize,
+    /// The largest kinetic energy over the fit window, as a fraction of the work done against
+    /// the internal forces at the same row (KE / W_int): the quasi-static check of E_eff. A
+    /// quasi-static run stays below 0.05 (solid, C ≤ 0.3 at 0.5 m/s: ≤ 0.04); C = 0.6 at
+    /// 0.5 m/s reached 1.9 with E_eff 24 % off the static equilibrium, 0.002 at 0.02 m/s with
+    /// 0.03 % (docs/stability-extremes.md). NaN when the window is empty.
+    pub max_kinetic_ratio: f64,
     /// Peak stress, Pa, and the strain where it occurred.
     pub strength_pa: f64,
     pub strain_at_peak: f64,
@@ -214,6 +222,15 @@ impl<'s> CompressionRun<'s> {
         let ramp = scene
             .ramp_time_s
             .unwrap_or(10.0 * sample.loaded_length_m / material.p_wave_speed());
+        // extremes (docs/stability-extremes.md): quasi-static loading only
+        crate::timestep::check_loading_velocity(material, scene.velocity_m_s)?;
+        let ramp_strain = 0.5 * scene.velocity_m_s * ramp / sample.loaded_length_m;
+        if ramp_strain >= scene.max_strain {
+            return Err(CoreError::RampTooLong {
+                max_strain: scene.max_strain,
+                ramp_strain,
+            });
+        }
         let bc = UniaxialCompression {
             velocity_m_s: scene.velocity_m_s,
             ramp_time_s: ramp,
@@ -280,7 +297,7 @@ impl<'s> CompressionRun<'s> {
         let mut last_strain = 0.0;
         let mut last_stress = 0.0;
         for _ in 0..scene.max_steps {
-            if let Err(e) = sim.step() {
+            if let Err(e) = sim.step().and_then(|()| sim.check_energy_balance()) {
                 error = Some(e);
                 stop = StopReason::NonFinite;
                 break;
@@ -365,7 +382,8 @@ impl<'s> CompressionRun<'s> {
             .iter()
             .filter(|r| r.strain >= window[0] && r.strain <= window[1])
             .collect();
-        let (e_eff, nu_eff) = if in_window.len() >= 3 {
+        // a failed run reports no moduli: its diagram may end in the blow-up
+        let (e_eff, nu_eff) = if in_window.len() >= 3 && error.is_none() {
             let xs: Vec<f64> = in_window.iter().map(|r| r.strain).collect();
             let e = slope(
                 &xs,
@@ -388,8 +406,12 @@ impl<'s> CompressionRun<'s> {
             nu_eff,
             fit_strain_window: window,
             fit_rows: in_window.len(),
-            strength_pa: peak.0,
-            strain_at_peak: peak.1,
+            max_kinetic_ratio: in_window
+                .iter()
+                .map(|r| r.kinetic_energy_j / r.elastic_energy_j)
+                .fold(f64::NAN, f64::max),
+            strength_pa: if error.is_none() { peak.0 } else { f64::NAN },
+            strain_at_peak: if error.is_none() { peak.1 } else { f64::NAN },
             strain_at_first_break: first_break,
             final_strain: last_strain,
             broken_pairs: sim.broken_pairs(),

@@ -37,6 +37,57 @@ pub enum CoreError {
          numerically unstable (lower engine.dt_factor or the loading velocity)"
     )]
     NonFinite { step: u64, automaton: u32 },
+    /// ν lies outside the range where the explicit engine's mean-stress coupling is stable
+    /// and accurate with this predictor (docs/stability-extremes.md).
+    #[error(
+        "material.poisson_ratio = {nu} is outside the range of the explicit engine with \
+         engine.predictor = \"{predictor}\": must be in [{min_nu}, {max_nu}] (mean-stress \
+         coupling D = 3ν/(1+ν) = {coupling:.3}; below the range compression runs were measured \
+         to go unstable or wrong, above it E_eff is more than 3 % high against the static \
+         equilibrium; docs/stability-extremes.md); {hint}"
+    )]
+    PoissonRatioUnstable {
+        nu: f64,
+        predictor: &'static str,
+        min_nu: f64,
+        max_nu: f64,
+        coupling: f64,
+        hint: &'static str,
+    },
+    /// The loading is too fast to be quasi-static (docs/stability-extremes.md).
+    #[error(
+        "loading.velocity_m_s = {velocity_m_s} is too fast for a quasi-static compression: must \
+         be <= {limit_m_s:.3} m/s ({fraction} of the P-wave speed c_p = {c_p_m_s:.0} m/s; at \
+         0.012 c_p E_eff was 2 % low and the strength 7 % high, below 0.0025 c_p E_eff is within \
+         0.1 %; docs/stability-extremes.md)"
+    )]
+    LoadingTooFast {
+        velocity_m_s: f64,
+        limit_m_s: f64,
+        fraction: f64,
+        c_p_m_s: f64,
+    },
+    /// The loading ends before the smooth velocity ramp does: every row would carry inertia.
+    #[error(
+        "loading.max_strain = {max_strain} is reached inside the velocity ramp (the ramp alone \
+         strains the sample by {ramp_strain:.3e} = v t_r / (2h)): E_eff would be fitted on the \
+         accelerating part; raise loading.max_strain or lower loading.velocity_m_s or \
+         loading.ramp_time_s"
+    )]
+    RampTooLong { max_strain: f64, ramp_strain: f64 },
+    /// The kinetic energy exceeded the work the loading has done on the sample: the step is
+    /// creating energy (a finite blow-up that has not overflowed yet).
+    #[error(
+        "the run became numerically unstable at step {step}: the kinetic energy {kinetic_j:.3e} J \
+         exceeds twice the work done on the sample ({work_j:.3e} J), which energy conservation \
+         forbids (lower engine.dt_factor, use engine.predictor = \"two-pass\", or see \
+         docs/stability-extremes.md)"
+    )]
+    EnergyRunaway {
+        step: u64,
+        kinetic_j: f64,
+        work_j: f64,
+    },
     /// A static solve ([`crate::quasistatic`]) did not reach its tolerance.
     #[error(
         "static solve ({method}) did not converge: relative residual {relative_residual:e} after \

@@ -89,6 +89,64 @@ impl EngineParams {
     }
 }
 
+/// The smallest Poisson's ratio the explicit engine accepts with `predictor`
+/// (docs/stability-extremes.md). The mean-stress coupling D = 1 − 2G/(3K) = 3ν/(1+ν) is the
+/// contraction factor of the fixed point σm = f(σm) the predictors solve; it falls below −1 for
+/// ν < −0.25. Measured on a solid base-5 brick loaded to 0.2 % and 2 % strain (v = 0.5 m/s,
+/// dt 0.5 R/c_p): two-pass is right down to ν = −0.65 and goes non-finite at −0.7 (limit −0.5,
+/// where free vibration is also flat); four-pass is right down to −0.4 and non-finite at −0.5
+/// (each repeated pass multiplies the error by |D| > 1; limit −0.25, |D| = 1); lagged is right
+/// at −0.26, silently 26 % low at −0.27 and non-finite at −0.28 (limit −0.2, |D| = 0.75).
+/// Lagged runaways at D > 0 are stopped by [`Simulation::check_energy_balance`].
+pub fn min_explicit_poisson_ratio(predictor: Predictor) -> f64 {
+    match predictor {
+        Predictor::TwoPass => -0.5,
+        Predictor::FourPass => -0.25,
+        Predictor::Lagged => -0.2,
+    }
+}
+
+/// The largest Poisson's ratio the explicit engine accepts (every predictor). Stable up to
+/// ν → 0.5, but as D → 1 the predictor passes leave the mean-stress fixed point unconverged and
+/// E_eff comes out high against the static equilibrium of the same base-5 brick: +1.1 % at
+/// ν = 0.45, +2.6 % at 0.49, +4.3 % at 0.499 (two-pass; four-pass and v = 0.1 m/s still +1.5 %
+/// at 0.49). The limit keeps the bias within 3 %, the paper's criterion for the solid brick.
+pub const MAX_EXPLICIT_POISSON_RATIO: f64 = 0.49;
+
+/// Refuses a material the explicit engine is not stable or accurate for with `predictor` (the
+/// static solver, which has no predictor, takes every ν of [`Material::validate`]).
+pub fn check_explicit_material(material: &Material, predictor: Predictor) -> Result<(), CoreError> {
+    let min_nu = min_explicit_poisson_ratio(predictor);
+    let nu = material.poisson_ratio;
+    if (min_nu..=MAX_EXPLICIT_POISSON_RATIO).contains(&nu) {
+        return Ok(());
+    }
+    Err(CoreError::PoissonRatioUnstable {
+        nu,
+        predictor: predictor.name(),
+        min_nu,
+        max_nu: MAX_EXPLICIT_POISSON_RATIO,
+        coupling: material.many_body_coefficient(),
+        hint: match predictor {
+            Predictor::TwoPass => {
+                "the static solver (`mca modulus`, [run] solver = \"static\") computes E_eff and \
+                 ν_eff for any ν in (-1, 0.5)"
+            }
+            _ => {
+                "engine.predictor = \"two-pass\" takes [-0.5, 0.49], and the static solver \
+                 (`mca modulus`) computes E_eff and ν_eff for any ν in (-1, 0.5)"
+            }
+        },
+    })
+}
+
+/// A run stops as unstable when the kinetic energy exceeds this factor times the work done on
+/// the sample, W = KE + W_int (energy conservation: KE ≤ W, since the stored elastic energy and
+/// the dissipation are ≥ 0). Measured max KE/W: 0.9992 over healthy runs (step 1, when only the
+/// top layer moves; solid, C = 0.3 and 0.6, base 2, ν = −0.5 … 0.499, dt up to the limit,
+/// v up to 500 m/s, fracture), 69–75 when the lagged predictor ran away (ν = 0.1, 0.3).
+pub const ENERGY_RUNAWAY_FACTOR: f64 = 2.0;
+
 /// Energies after the last step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Energy {
@@ -135,6 +193,7 @@ impl Simulation {
     ) -> Result<Simulation, CoreError> {
         material.validate()?;
         params.validate()?;
+        check_explicit_material(material, params.predictor)?;
         let dt = timestep::resolve(
             material,
             sample.brick.diameter_m,
@@ -232,6 +291,26 @@ impl Simulation {
             return Err(CoreError::NonFinite {
                 step: self.steps,
                 automaton: a,
+            });
+        }
+        Ok(())
+    }
+
+    /// The cheap instability detector of a loaded run: fails when the kinetic energy exceeds
+    /// [`ENERGY_RUNAWAY_FACTOR`] times the work done on the sample (KE + W_int), i.e. when the
+    /// step has been creating energy, long before the state overflows to non-finite. Only for
+    /// runs that start at rest (a free vibration started with random velocities has W = KE_0).
+    pub fn check_energy_balance(&self) -> Result<(), CoreError> {
+        let Energy {
+            kinetic_j,
+            internal_work_j,
+        } = self.energy;
+        let work = kinetic_j + internal_work_j;
+        if kinetic_j > 0.0 && kinetic_j > ENERGY_RUNAWAY_FACTOR * work {
+            return Err(CoreError::EnergyRunaway {
+                step: self.steps,
+                kinetic_j,
+                work_j: work,
             });
         }
         Ok(())

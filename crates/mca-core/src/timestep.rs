@@ -20,6 +20,31 @@ pub const DEFAULT_DT_FACTOR: f64 = 0.5;
 /// The accepted limit is 0.6 R/c_s (1.12 R/c_p for ν = 0.3); a larger dt is refused.
 pub const MAX_SHEAR_DT_FACTOR: f64 = 0.6;
 
+/// The fastest accepted top-layer velocity as a fraction of c_p. Measured on a base-5 brick
+/// (C = 0.1, seed 1, σc = 2 GPa, to 5 % strain, docs/stability-extremes.md): against v = 0.5 m/s,
+/// E_eff moves by < 0.01 % up to 5 m/s and −0.1 % at 10 m/s, −2.0 % at 20 m/s (0.0047 c_p) and
+/// −2.1 % at 50 m/s, where the strength is 6–7 % high (the dynamic overstress ρ c_p v).
+pub const MAX_VELOCITY_FRACTION_OF_CP: f64 = 5e-3;
+
+/// The fastest accepted loading velocity, m/s: [`MAX_VELOCITY_FRACTION_OF_CP`] · c_p.
+pub fn max_loading_velocity(material: &Material) -> f64 {
+    MAX_VELOCITY_FRACTION_OF_CP * material.p_wave_speed()
+}
+
+/// Refuses a loading velocity above [`max_loading_velocity`].
+pub fn check_loading_velocity(material: &Material, velocity_m_s: f64) -> Result<(), CoreError> {
+    let limit = max_loading_velocity(material);
+    if velocity_m_s > limit {
+        return Err(CoreError::LoadingTooFast {
+            velocity_m_s,
+            limit_m_s: limit,
+            fraction: MAX_VELOCITY_FRACTION_OF_CP,
+            c_p_m_s: material.p_wave_speed(),
+        });
+    }
+    Ok(())
+}
+
 /// R / c_p for automata of diameter `d` (m): the time unit of the factor.
 pub fn time_unit(material: &Material, diameter_m: f64) -> f64 {
     0.5 * diameter_m / material.p_wave_speed()
