@@ -2,7 +2,7 @@
 //!
 //! `cargo run --release -p mca-core --example static_methods -- [--base 20,30,40] [--methods cg,dynamic-relaxation]
 //!  [--threads 1] [--tolerance 1e-8] [--max-iterations N] [--nu 0.3] [--rule face-area]
-//!  [--predictor two-pass]`
+//!  [--predictor two-pass] [--profile-apply]`
 //!
 //! Prints one line per (base, method): n, iterations, wall s, E_eff, E_eff/E0, ν_eff, residual.
 //! The method `direct` (example only, not a [`StaticMethod`]) assembles
@@ -62,6 +62,14 @@ fn main() {
             height: 1.5 * base,
         };
         let sample = Sample::build(brick, PoreSpec::default()).expect("sample");
+        if args.iter().any(|a| a == "--profile-apply") {
+            let engine = EngineParams {
+                threads,
+                surface_rule: rule,
+                ..EngineParams::default()
+            };
+            profile_apply(&sample, &material, &engine);
+        }
         if with_direct {
             let engine = EngineParams {
                 threads,
@@ -255,4 +263,34 @@ fn direct(sample: &Sample, material: &Material, engine: &EngineParams, base: f64
         1,
         symbolic.len_val(),
     );
+}
+
+/// Times operator applications on a smooth field: with the coupling, and with D = 0 (ν = 0).
+fn profile_apply(sample: &Sample, material: &Material, engine: &EngineParams) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(engine.threads)
+        .build()
+        .expect("pool");
+    for m in [
+        *material,
+        Material {
+            poisson_ratio: 0.0,
+            ..*material
+        },
+    ] {
+        let op = StaticOperator::new(sample, &m, engine).expect("operator");
+        let x: Vec<f64> = (0..op.n_dof())
+            .map(|d| 1e-9 * ((d as f64) * 0.37).sin())
+            .collect();
+        let mut y = vec![0.0; op.n_dof()];
+        let reps = 10;
+        let t = Instant::now();
+        let inner: usize = pool.install(|| (0..reps).map(|_| op.apply_counting(&x, &mut y)).sum());
+        println!(
+            "apply ν = {}: {:.2} ms per application, {} inner mean-stress iterations each",
+            m.poisson_ratio,
+            1e3 * t.elapsed().as_secs_f64() / reps as f64,
+            inner / reps
+        );
+    }
 }

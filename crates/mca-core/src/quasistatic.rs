@@ -200,6 +200,10 @@ pub struct StaticOperator {
     /// h_i = 3 V_i / (R S_0) and the diagonal of H' = H − ½ D P A Pᵀ.
     h: Vec<f64>,
     inner_diag: Vec<f64>,
+    /// Aligned with `site_pairs`: the other automaton of each pair and its a_p (the inner
+    /// solve streams these instead of looking the pairs up).
+    neighbour: Vec<u32>,
+    neighbour_weight: Vec<f64>,
     radius: f64,
     g_over_r: f64,
     two_g: f64,
@@ -258,6 +262,15 @@ impl StaticOperator {
             })
             .collect();
         let g = material.shear_modulus();
+        let mut neighbour = vec![0u32; p.site_pairs.len()];
+        let mut neighbour_weight = vec![0.0; p.site_pairs.len()];
+        for i in 0..n {
+            for k in p.offsets[i] as usize..p.offsets[i + 1] as usize {
+                let q = p.site_pairs[k] as usize;
+                neighbour[k] = p.first[q] + p.second[q] - i as u32;
+                neighbour_weight[k] = area_factor[q];
+            }
+        }
         StaticOperator {
             n,
             first: p.first.clone(),
@@ -270,6 +283,8 @@ impl StaticOperator {
             area_factor,
             h,
             inner_diag,
+            neighbour,
+            neighbour_weight,
             radius,
             g_over_r: g / radius,
             two_g: 2.0 * g,
@@ -295,6 +310,14 @@ impl StaticOperator {
     pub fn apply(&self, x: &[f64], y: &mut [f64]) {
         let mut ws = self.workspace();
         self.apply_with(x, y, &mut ws);
+    }
+
+    /// y = K x, returning the iterations of the inner mean-stress solve (0 when D = 0): a
+    /// diagnostic of the cost split between the outer operator and the inner solve.
+    pub fn apply_counting(&self, x: &[f64], y: &mut [f64]) -> usize {
+        let mut ws = self.workspace();
+        self.apply_with(x, y, &mut ws);
+        ws.inner_iterations
     }
 
     /// The linearised internal forces and torques of displacements `u` and rotations `theta`
@@ -346,11 +369,6 @@ impl StaticOperator {
     #[inline(always)]
     fn pair_range(&self, i: usize) -> &[u32] {
         &self.site_pairs[self.offsets[i] as usize..self.offsets[i + 1] as usize]
-    }
-
-    #[inline(always)]
-    fn other(&self, q: usize, i: usize) -> usize {
-        (self.first[q] + self.second[q]) as usize - i
     }
 
     /// The pair's force on `first` and S μ, for a normal specific force `s`, the relative
@@ -453,22 +471,34 @@ impl StaticOperator {
             });
     }
 
-    /// out = H' y, H' = diag(h) − ½ D P A Pᵀ.
-    fn apply_inner(&self, y: &[f64], out: &mut [f64]) {
-        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, o)| {
-            for (m, oi) in o.iter_mut().enumerate() {
-                let i = c * CHUNK + m;
-                let mut s = 0.0;
-                for &q in self.pair_range(i) {
-                    let q = q as usize;
-                    s += self.area_factor[q] * (y[i] + y[self.other(q, i)]);
+    /// out = H' y, H' = diag(h) − ½ D P A Pᵀ; returns p·out (`p` = `y`), summed over fixed
+    /// chunks in order.
+    fn apply_inner(&self, y: &[f64], out: &mut [f64]) -> f64 {
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, o)| {
+                let mut yq = 0.0;
+                for (m, oi) in o.iter_mut().enumerate() {
+                    let i = c * CHUNK + m;
+                    let (lo, hi) = (self.offsets[i] as usize, self.offsets[i + 1] as usize);
+                    let mut s = 0.0;
+                    for (&w, &j) in self.neighbour_weight[lo..hi]
+                        .iter()
+                        .zip(&self.neighbour[lo..hi])
+                    {
+                        s += w * (y[i] + y[j as usize]);
+                    }
+                    *oi = self.h[i] * y[i] - self.half_d * s;
+                    yq += y[i] * *oi;
                 }
-                *oi = self.h[i] * y[i] - self.half_d * s;
-            }
-        });
+                yq
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum()
     }
 
-    /// Jacobi-preconditioned CG for H' σm = rhs, from zero.
+    /// Jacobi-preconditioned CG for H' σm = rhs, from zero; three fused passes per iteration.
     fn solve_mean_stress(&self, ws: &mut Workspace) {
         let Workspace {
             mean_stress: x,
@@ -485,29 +515,44 @@ impl StaticOperator {
         if bnorm == 0.0 {
             return;
         }
-        let precondition = |r: &[f64], z: &mut [f64]| {
-            z.par_chunks_mut(CHUNK).enumerate().for_each(|(c, zc)| {
-                for (m, zi) in zc.iter_mut().enumerate() {
-                    let i = c * CHUNK + m;
-                    *zi = r[i] / self.inner_diag[i];
-                }
-            });
-        };
-        precondition(r, z);
+        let diag = &self.inner_diag;
+        z.iter_mut()
+            .zip(r.iter().zip(diag))
+            .for_each(|(zi, (ri, di))| *zi = ri / di);
         p.copy_from_slice(z);
         let mut rz = pdot(r, z);
         let mut iterations = 0;
         for _ in 0..INNER_MAX_ITERATIONS {
             iterations += 1;
-            self.apply_inner(p, q);
-            let alpha = rz / pdot(p, q);
-            axpy(alpha, p, x);
-            axpy(-alpha, q, r);
-            if pdot(r, r).sqrt() <= INNER_TOLERANCE * bnorm {
+            let alpha = rz / self.apply_inner(p, q);
+            // x += α p, r −= α q, z = r / diag, with r·r and r·z
+            let (p_, q_) = (&*p, &*q);
+            let sums: Vec<[f64; 2]> = (
+                x.par_chunks_mut(CHUNK),
+                r.par_chunks_mut(CHUNK),
+                z.par_chunks_mut(CHUNK),
+            )
+                .into_par_iter()
+                .enumerate()
+                .map(|(c, (xc, rc, zc))| {
+                    let mut acc = [0.0; 2];
+                    for m in 0..xc.len() {
+                        let i = c * CHUNK + m;
+                        xc[m] += alpha * p_[i];
+                        rc[m] -= alpha * q_[i];
+                        zc[m] = rc[m] / diag[i];
+                        acc[0] += rc[m] * rc[m];
+                        acc[1] += rc[m] * zc[m];
+                    }
+                    acc
+                })
+                .collect();
+            let (rr, rz_new) = sums
+                .iter()
+                .fold((0.0, 0.0), |(a, b), s| (a + s[0], b + s[1]));
+            if rr.sqrt() <= INNER_TOLERANCE * bnorm {
                 break;
             }
-            precondition(r, z);
-            let rz_new = pdot(r, z);
             let beta = rz_new / rz;
             rz = rz_new;
             xpby(z, beta, p);
