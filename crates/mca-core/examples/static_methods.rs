@@ -1,8 +1,9 @@
-//! Times the quasi-static methods on solid ZrO2 fcc bricks (height 1.5 × base, d = 1 µm).
+//! Times the quasi-static methods on ZrO2 fcc bricks (height 1.5 × base, d = 1 µm; solid unless
+//! `--porosity`).
 //!
 //! `cargo run --release -p mca-core --example static_methods -- [--base 20,30,40] [--methods cg,dynamic-relaxation]
 //!  [--threads 1] [--tolerance 1e-8] [--max-iterations N] [--nu 0.3] [--rule face-area]
-//!  [--predictor two-pass] [--profile-apply]`
+//!  [--predictor two-pass] [--profile-apply] [--porosity 0] [--seed 1]`
 //!
 //! Prints one line per (base, method): n, iterations, wall s, E_eff, E_eff/E0, ν_eff, residual.
 //! The method `direct` (example only, not a [`StaticMethod`]) assembles
@@ -40,6 +41,8 @@ fn main() {
     let tolerance: f64 = get("--tolerance").map_or(1e-8, |s| s.parse().expect("--tolerance"));
     let max_iterations: usize =
         get("--max-iterations").map_or(200_000, |s| s.parse().expect("--max-iterations"));
+    let porosity: f64 = get("--porosity").map_or(0.0, |s| s.parse().expect("--porosity"));
+    let seed: u64 = get("--seed").map_or(1, |s| s.parse().expect("--seed"));
     let nu: f64 = get("--nu").map_or(0.3, |s| s.parse().expect("--nu"));
     let rule = get("--rule").map_or(SurfaceRule::FaceArea, |s| {
         SurfaceRule::from_name(&s).expect("--rule")
@@ -61,7 +64,12 @@ fn main() {
             base,
             height: 1.5 * base,
         };
-        let sample = Sample::build(brick, PoreSpec::default()).expect("sample");
+        let pores = PoreSpec {
+            porosity,
+            seed,
+            ..PoreSpec::default()
+        };
+        let sample = Sample::build(brick, pores).expect("sample");
         if args.iter().any(|a| a == "--profile-apply") {
             let engine = EngineParams {
                 threads,

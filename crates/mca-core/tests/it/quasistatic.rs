@@ -102,6 +102,7 @@ fn operator_is_the_engines_linearisation_without_coupling() {
             let lin = op.internal_forces(&u, &th);
             let eng = engine_forces(&sample, &material, &engine, &u, &th);
             let rel = relative_difference(&eng, &lin, 0.5e-6);
+            eprintln!("{rule:?} seed {seed}: relative difference {rel:e}");
             assert!(
                 rel < 1e-6,
                 "{rule:?} seed {seed}: relative difference {rel:e}"
@@ -180,23 +181,30 @@ fn explicit(sample: &Sample, engine: &EngineParams) -> (f64, f64) {
 /// Static E_eff and ν_eff against the explicit compression (0.2 % strain, v = 0.5 m/s, the
 /// default predictor) on the same solid bricks: acceptance 1 %. Measured: base 5 E 7.4151e10 vs
 /// 7.4315e10 (−0.22 %), ν 0.29309 vs 0.29382 (−0.25 %); base 10 E 7.8273e10 vs 7.8341e10
-/// (−0.09 %), ν 0.29883 vs 0.29903 (−0.07 %). The difference is the explicit two-pass
+/// (−0.09 %), ν 0.29883 vs 0.29903 (−0.07 %); C = 0.3 base 10 (seed 1) E 2.3754e10 vs 2.3824e10
+/// (−0.30 %), ν 0.21744 vs 0.21750 (−0.03 %). The difference is the explicit two-pass
 /// predictor's residual (with the four-pass predictor, dynamic relaxation of the engine comes
 /// within 0.1 % of the static E).
 #[test]
 fn static_moduli_agree_with_the_explicit_compression() {
-    for (base, height) in [(5.0, 7.5), (10.0, 15.0)] {
-        let sample = fcc(base, height, 0.0, 1);
+    for (base, height, porosity) in [(5.0, 7.5, 0.0), (10.0, 15.0, 0.0), (10.0, 15.0, 0.3)] {
+        let sample = fcc(base, height, porosity, 1);
         let engine = EngineParams::default();
         let (e_x, nu_x) = explicit(&sample, &engine);
         let r = solve_modulus(&sample, &zro2_elastic(), &engine, &StaticParams::default()).unwrap();
         eprintln!(
-            "base {base}: explicit E {e_x:e} ν {nu_x}, static E {:e} ν {} ({} iterations)",
+            "base {base} C {porosity}: explicit E {e_x:e} ν {nu_x}, static E {:e} ν {} ({} iterations)",
             r.e_eff_pa, r.nu_eff, r.iterations
         );
         assert!(r.converged && r.relative_residual <= 1e-8);
-        assert!((r.e_eff_pa / e_x - 1.0).abs() < 0.01, "base {base}");
-        assert!((r.nu_eff / nu_x - 1.0).abs() < 0.01, "base {base}");
+        assert!(
+            (r.e_eff_pa / e_x - 1.0).abs() < 0.01,
+            "base {base} C {porosity}"
+        );
+        assert!(
+            (r.nu_eff / nu_x - 1.0).abs() < 0.01,
+            "base {base} C {porosity}"
+        );
         assert_eq!(r.n_automata, sample.len());
         assert_eq!(r.n_dof, 6 * sample.len());
         assert_eq!(r.stress_area_m2, sample.nominal_area_m2());
