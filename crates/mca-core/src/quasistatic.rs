@@ -42,9 +42,10 @@
 //! The operator is symmetric positive (semi)definite, so CG is optimal among Krylov methods and
 //! needs only operator applications, which are gathers over the same CSR pair lists as the
 //! engine (bit-identical for any thread count). Each application solves the mean-stress system
-//! H' σm = rhs by an inner Jacobi-preconditioned CG, converged to 1e-13 relative so that the
-//! outer operator is linear and symmetric to round-off; H' is well conditioned for moderate ν
-//! (κ ≈ 1/(1 − D): 3.3 at ν = 0.3), so the inner solve costs about a dozen cheap scalar passes.
+//! H' σm = rhs by an inner Jacobi-preconditioned CG, converged to 1e-13 relative in
+//! [`StaticOperator::apply`] (linear and symmetric to round-off) and to 1e-3 × the outer tolerance
+//! inside the solve; H' is well conditioned for moderate ν
+//! (κ ≈ 1/(1 − D): 3.3 at ν = 0.3), so the inner solve takes 15–20 cheap scalar iterations.
 //! The outer preconditioner is the 6×6 block Jacobi of the local (D = 0) stiffness. An assembled
 //! sparse Cholesky would need the σm coupling in the matrix: eliminated, (A⁻¹ − (D/2)PᵀH⁻¹P)⁻¹
 //! is dense; kept, the system in (u, θ, σm) is quasi-definite (indefinite) and needs an LDLᵀ with
@@ -71,8 +72,12 @@ use crate::state::{State, add, cross, dot, scale, sub};
 
 /// Automata (or pairs) per parallel work item and per partial sum of a dot product.
 const CHUNK: usize = 512;
-/// Relative tolerance of the inner mean-stress solve (keeps the outer operator linear).
+/// Relative tolerance of the inner mean-stress solve in [`StaticOperator::apply`] (keeps the
+/// operator linear and symmetric to round-off).
 const INNER_TOLERANCE: f64 = 1e-13;
+/// The CG solve uses 1e-3 × its own tolerance, within these bounds: an operator error far below
+/// the outer residual does not change the outer iterations (measured: same iteration counts).
+const INNER_TOLERANCE_SOLVE: [f64; 2] = [1e-13, 1e-10];
 /// Iteration cap of the inner mean-stress solve.
 const INNER_MAX_ITERATIONS: usize = 20_000;
 
@@ -224,6 +229,7 @@ struct Workspace {
     /// Per pair: the force on `first` (0..3) and S μ (3..6).
     pair: Vec<[f64; 6]>,
     inner_iterations: usize,
+    inner_tolerance: f64,
 }
 
 impl StaticOperator {
@@ -363,6 +369,7 @@ impl StaticOperator {
             q: vec![0.0; n],
             pair: vec![[0.0; 6]; np],
             inner_iterations: 0,
+            inner_tolerance: INNER_TOLERANCE,
         }
     }
 
@@ -500,6 +507,7 @@ impl StaticOperator {
 
     /// Jacobi-preconditioned CG for H' σm = rhs, from zero; three fused passes per iteration.
     fn solve_mean_stress(&self, ws: &mut Workspace) {
+        let ws_tolerance = ws.inner_tolerance;
         let Workspace {
             mean_stress: x,
             rhs,
@@ -550,7 +558,7 @@ impl StaticOperator {
             let (rr, rz_new) = sums
                 .iter()
                 .fold((0.0, 0.0), |(a, b), s| (a + s[0], b + s[1]));
-            if rr.sqrt() <= INNER_TOLERANCE * bnorm {
+            if rr.sqrt() <= ws_tolerance * bnorm {
                 break;
             }
             let beta = rz_new / rz;
@@ -878,6 +886,8 @@ fn solve_cg(
 ) -> Result<Solution, CoreError> {
     let nd = op.n_dof();
     let mut ws = op.workspace();
+    ws.inner_tolerance =
+        (1e-3 * params.tolerance).clamp(INNER_TOLERANCE_SOLVE[0], INNER_TOLERANCE_SOLVE[1]);
     let modes = rigid_modes(sample, op.radius);
     let blocks = op.block_jacobi(fixed);
     let precondition = |r: &[f64], z: &mut [f64]| {
