@@ -41,6 +41,11 @@ fn main() {
     let tolerance: f64 = get("--tolerance").map_or(1e-8, |s| s.parse().expect("--tolerance"));
     let max_iterations: usize =
         get("--max-iterations").map_or(200_000, |s| s.parse().expect("--max-iterations"));
+    let aggregates: Vec<f64> = get("--aggregate")
+        .unwrap_or_else(|| "5".into())
+        .split(',')
+        .map(|s| s.parse().expect("--aggregate"))
+        .collect();
     let porosity: f64 = get("--porosity").map_or(0.0, |s| s.parse().expect("--porosity"));
     let seed: u64 = get("--seed").map_or(1, |s| s.parse().expect("--seed"));
     let nu: f64 = get("--nu").map_or(0.3, |s| s.parse().expect("--nu"));
@@ -87,7 +92,18 @@ fn main() {
             };
             direct(&sample, &material, &engine, base);
         }
-        for &method in &methods {
+        let runs: Vec<(StaticMethod, f64)> = methods
+            .iter()
+            .flat_map(|&m| {
+                let a: Vec<f64> = if m == StaticMethod::Cg {
+                    aggregates.clone()
+                } else {
+                    vec![5.0]
+                };
+                a.into_iter().map(move |a| (m, a))
+            })
+            .collect();
+        for &(method, aggregate_d) in &runs {
             let engine = EngineParams {
                 threads,
                 surface_rule: rule,
@@ -98,11 +114,12 @@ fn main() {
                 tolerance,
                 max_iterations,
                 method,
+                aggregate_d,
                 ..StaticParams::default()
             };
             match solve_modulus(&sample, &material, &engine, &params) {
                 Ok(r) => println!(
-                    "{:<18} {:>5} {:>6} {:>12} {:>10.2} {:>15.6e} {:>6.4} {:>8.4} {:>10.2e} {:>8}",
+                    "{:<18} {:>5} {:>6} {:>12} {:>10.2} {:>15.8e} {:>6.4} {:>8.4} {:>10.2e} {:>8}  aggregate {aggregate_d}",
                     r.method,
                     base,
                     r.n_automata,

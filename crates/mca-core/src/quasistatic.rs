@@ -84,10 +84,13 @@ const INNER_MAX_ITERATIONS: usize = 20_000;
 /// How the static equilibrium is found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum StaticMethod {
-    /// Matrix-free conjugate gradients on the linearised operator, 6×6 block-Jacobi
-    /// preconditioned (the default).
+    /// Matrix-free conjugate gradients on the linearised operator with the two-level
+    /// preconditioner: 6×6 block Jacobi plus an aggregation coarse space (the default).
     #[default]
     Cg,
+    /// The same CG with the 6×6 block-Jacobi preconditioner alone (no coarse space): the
+    /// reference for the two-level preconditioner.
+    CgBlockJacobi,
     /// The explicit engine ([`Simulation`]) with the top layer moved to the prescribed
     /// displacement and kinetic damping (all velocities zeroed at every kinetic-energy peak)
     /// until the residual force is below the tolerance. The baseline.
@@ -98,14 +101,19 @@ impl StaticMethod {
     pub fn name(self) -> &'static str {
         match self {
             StaticMethod::Cg => "cg",
+            StaticMethod::CgBlockJacobi => "cg-block-jacobi",
             StaticMethod::DynamicRelaxation => "dynamic-relaxation",
         }
     }
 
     pub fn from_name(name: &str) -> Option<StaticMethod> {
-        [StaticMethod::Cg, StaticMethod::DynamicRelaxation]
-            .into_iter()
-            .find(|m| m.name() == name)
+        [
+            StaticMethod::Cg,
+            StaticMethod::CgBlockJacobi,
+            StaticMethod::DynamicRelaxation,
+        ]
+        .into_iter()
+        .find(|m| m.name() == name)
     }
 }
 
@@ -123,6 +131,8 @@ pub struct StaticParams {
     pub max_iterations: usize,
     /// Default [`StaticMethod::Cg`].
     pub method: StaticMethod,
+    /// Edge of the cubic aggregates of the CG coarse space, in automaton diameters. Default 5.
+    pub aggregate_d: f64,
 }
 
 impl Default for StaticParams {
@@ -132,6 +142,7 @@ impl Default for StaticParams {
             tolerance: 1e-8,
             max_iterations: 100_000,
             method: StaticMethod::Cg,
+            aggregate_d: 5.0,
         }
     }
 }
@@ -149,6 +160,12 @@ impl StaticParams {
             self.tolerance,
             self.tolerance >= 1e-14 && self.tolerance < 1.0,
             "must be in [1e-14, 1)",
+        )?;
+        check(
+            "static.aggregate_d",
+            self.aggregate_d,
+            self.aggregate_d >= 1.0 && self.aggregate_d.is_finite(),
+            "must be >= 1 (automaton diameters)",
         )?;
         check(
             "static.max_iterations",
@@ -214,6 +231,8 @@ pub struct StaticOperator {
     two_g: f64,
     half_g_rot: f64,
     half_d: f64,
+    /// S_0, m².
+    area0: f64,
 }
 
 /// Scratch arrays of one operator application.
@@ -296,6 +315,7 @@ impl StaticOperator {
             two_g: 2.0 * g,
             half_g_rot: 0.5 * g * engine.rotation_stiffness_factor,
             half_d: 0.5 * d,
+            area0: s0,
         }
     }
 
@@ -804,7 +824,9 @@ fn solve_in_pool(
         x_p[6 * a as usize + 2] = -delta;
     }
     let solution = match params.method {
-        StaticMethod::Cg => solve_cg(&op, sample, &fixed, &x_p, params)?,
+        StaticMethod::Cg | StaticMethod::CgBlockJacobi => {
+            solve_cg(&op, sample, &fixed, &x_p, params)?
+        }
         StaticMethod::DynamicRelaxation => {
             solve_dynamic_relaxation(&op, sample, material, engine, &fixed, &x_p, params)?
         }
@@ -877,6 +899,358 @@ fn mask(fixed: &[bool], v: &mut [f64]) {
         });
 }
 
+/// The coarse space of the two-level preconditioner: cubic aggregates of automata, six rigid-body
+/// modes each (x, y, z translation; rotation about x, y, z about the aggregate's centroid, scaled
+/// by 1/edge), masked on the fixed degrees of freedom; the coarse matrix Φᵀ K̃ Φ (K̃: the local
+/// stiffness plus the mean-stress coupling with H′ lumped, exact on affine fields), plus a
+/// penalty on the three global rigid modes, factored densely (faer, sequential).
+struct Coarse {
+    /// Aggregate of each automaton.
+    agg: Vec<u32>,
+    centre: Vec<[f64; 3]>,
+    /// 1 / the aggregate edge, 1/m.
+    inv_edge: f64,
+    radius: f64,
+    /// Lower Cholesky factor of the coarse matrix (dimension 6 × aggregates).
+    factor: faer::Mat<f64>,
+}
+
+impl Coarse {
+    /// The six masked modes at automaton i, as phi[dof][mode].
+    #[inline(always)]
+    fn phi(&self, i: usize, x: [f64; 3], fixed: &[bool]) -> [[f64; 6]; 6] {
+        let c = self.centre[self.agg[i] as usize];
+        let rel = scale(sub(x, c), self.inv_edge);
+        let mut phi = [[0.0; 6]; 6];
+        for k in 0..3 {
+            phi[k][k] = 1.0;
+            let mut e = [0.0; 3];
+            e[k] = 1.0;
+            let u = cross(e, rel);
+            for d in 0..3 {
+                phi[d][3 + k] = u[d];
+            }
+            phi[3 + k][3 + k] = self.radius * self.inv_edge;
+        }
+        for (d, row) in phi.iter_mut().enumerate() {
+            if fixed[6 * i + d] {
+                *row = [0.0; 6];
+            }
+        }
+        phi
+    }
+
+    fn new(
+        op: &StaticOperator,
+        positions: &[[f64; 3]],
+        fixed: &[bool],
+        edge: f64,
+    ) -> Option<Coarse> {
+        let n = op.n;
+        if n == 0 {
+            return None;
+        }
+        let mut lo = positions[0];
+        for p in positions {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+            }
+        }
+        let cell =
+            |p: [f64; 3]| [0, 1, 2].map(|k| ((p[k] - lo[k]) / edge + 1e-9).floor().max(0.0) as u64);
+        let key = |c: [u64; 3]| (c[2] << 42) | (c[1] << 21) | c[0];
+        let mut keys: Vec<u64> = positions.iter().map(|&p| key(cell(p))).collect();
+        let agg_key = keys.clone();
+        keys.sort_unstable();
+        keys.dedup();
+        let agg: Vec<u32> = agg_key
+            .iter()
+            .map(|k| keys.binary_search(k).unwrap() as u32)
+            .collect();
+        let na = keys.len();
+        let mut centre = vec![[0.0; 3]; na];
+        let mut count = vec![0usize; na];
+        for i in 0..n {
+            let a = agg[i] as usize;
+            centre[a] = add(centre[a], positions[i]);
+            count[a] += 1;
+        }
+        for a in 0..na {
+            centre[a] = scale(centre[a], 1.0 / count[a] as f64);
+        }
+        let mut coarse = Coarse {
+            agg,
+            centre,
+            inv_edge: 1.0 / edge,
+            radius: op.radius,
+            factor: faer::Mat::zeros(0, 0),
+        };
+        let dim = 6 * na;
+        let mut kc = faer::Mat::<f64>::zeros(dim, dim);
+        let phis: Vec<[[f64; 6]; 6]> = (0..n).map(|i| coarse.phi(i, positions[i], fixed)).collect();
+        // Φᵀ K₀ Φ, pair by pair (element matrices from `pair_force`)
+        let k = op.g_over_r;
+        let inv_r = 1.0 / op.radius;
+        for q in 0..op.first.len() {
+            let (i, j) = (op.first[q] as usize, op.second[q] as usize);
+            let n_q = op.normal[q];
+            let (ai, aj) = (coarse.agg[i] as usize, coarse.agg[j] as usize);
+            let ncol = if ai == aj { 6 } else { 12 };
+            // column c: mode c % 6 of aggregate ai (c < 6) or aj
+            let column = |c: usize, at: usize, a_at: usize| {
+                let a = if c < 6 { ai } else { aj };
+                [0, 1, 2, 3, 4, 5].map(|d| if a == a_at { phis[at][d][c % 6] } else { 0.0 })
+            };
+            // K_e Φ_e: 12 rows (dofs of i, j) × the columns
+            let mut kphi = [[0.0; 12]; 12];
+            for col in 0..ncol {
+                let (pi, pj) = (column(col, i, ai), column(col, j, aj));
+                let (ui, wi) = ([pi[0], pi[1], pi[2]], [pi[3], pi[4], pi[5]]);
+                let (uj, wj) = ([pj[0], pj[1], pj[2]], [pj[3], pj[4], pj[5]]);
+                let du = sub(uj, ui);
+                let pf = op.pair_force(q, k * dot(n_q, du), du, wi, wj);
+                let fp = [pf[0], pf[1], pf[2]];
+                let sm = [pf[3], pf[4], pf[5]];
+                let arm = scale(cross(n_q, fp), op.half_r[q]);
+                let ti = add(sm, arm);
+                let tj = add(scale(sm, -1.0), arm);
+                for r in 0..3 {
+                    kphi[r][col] = -fp[r];
+                    kphi[3 + r][col] = -ti[r] * inv_r;
+                    kphi[6 + r][col] = fp[r];
+                    kphi[9 + r][col] = -tj[r] * inv_r;
+                }
+            }
+            let global = |c: usize| 6 * if c < 6 { ai } else { aj } + c % 6;
+            for row in 0..ncol {
+                let (pi, pj) = (column(row, i, ai), column(row, j, aj));
+                for col in 0..ncol {
+                    let mut s = 0.0;
+                    for d in 0..6 {
+                        s += pi[d] * kphi[d][col] + pj[d] * kphi[6 + d][col];
+                    }
+                    kc[(global(row), global(col))] += s;
+                }
+            }
+        }
+        // the mean-stress coupling, H′ lumped: ½D S₀ k Σ_i (PAB Φ)_iᵀ (PAB Φ)_i / rowsum(H′)_i
+        if op.half_d != 0.0 {
+            let mut w: Vec<(usize, [f64; 6])> = Vec::new();
+            for i in 0..n {
+                w.clear();
+                let mut sum_a = 0.0;
+                for kk in op.offsets[i] as usize..op.offsets[i + 1] as usize {
+                    let q = op.site_pairs[kk] as usize;
+                    let a_p = op.area_factor[q];
+                    sum_a += a_p;
+                    // b_p = n·(u_second − u_first), n from first to second
+                    let (f, s) = (op.first[q] as usize, op.second[q] as usize);
+                    let n_q = op.normal[q];
+                    for (auto, sign) in [(s, 1.0), (f, -1.0)] {
+                        let mut v = [0.0; 6];
+                        for (m, vm) in v.iter_mut().enumerate() {
+                            *vm = sign
+                                * a_p
+                                * (n_q[0] * phis[auto][0][m]
+                                    + n_q[1] * phis[auto][1][m]
+                                    + n_q[2] * phis[auto][2][m]);
+                        }
+                        let a = coarse.agg[auto] as usize;
+                        match w.iter_mut().find(|(b, _)| *b == a) {
+                            Some((_, acc)) => {
+                                for m in 0..6 {
+                                    acc[m] += v[m];
+                                }
+                            }
+                            None => w.push((a, v)),
+                        }
+                    }
+                }
+                let rowsum = op.h[i] - 2.0 * op.half_d * sum_a;
+                let h_ii = if rowsum > 0.05 * op.inner_diag[i] {
+                    rowsum
+                } else {
+                    op.inner_diag[i]
+                };
+                let c = op.half_d * op.area0 * k / h_ii;
+                for &(a, va) in &w {
+                    for &(b, vb) in &w {
+                        for m in 0..6 {
+                            for l in 0..6 {
+                                kc[(6 * a + m, 6 * b + l)] += c * va[m] * vb[l];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // the global rigid modes (x, y translation, rotation about z): a penalty ρ c cᵀ
+        let g = [0, 1].map(|k| positions.iter().map(|p| p[k]).sum::<f64>() / n as f64);
+        let mut modes = vec![vec![0.0; dim]; 3];
+        for a in 0..na {
+            modes[0][6 * a] = 1.0;
+            modes[1][6 * a + 1] = 1.0;
+            modes[2][6 * a] = -(coarse.centre[a][1] - g[1]);
+            modes[2][6 * a + 1] = coarse.centre[a][0] - g[0];
+            modes[2][6 * a + 5] = edge;
+        }
+        for m in 0..3 {
+            for l in 0..m {
+                let d: f64 = modes[m].iter().zip(&modes[l]).map(|(x, y)| x * y).sum();
+                let (head, tail) = modes.split_at_mut(m);
+                tail[0]
+                    .iter_mut()
+                    .zip(&head[l])
+                    .for_each(|(x, y)| *x -= d * y);
+            }
+            let norm = modes[m].iter().map(|x| x * x).sum::<f64>().sqrt();
+            modes[m].iter_mut().for_each(|x| *x /= norm);
+        }
+        let mut rho = 0.0;
+        for d in 0..dim {
+            rho += kc[(d, d)];
+        }
+        rho /= dim as f64;
+        for m in &modes {
+            for r in 0..dim {
+                if m[r] == 0.0 {
+                    continue;
+                }
+                for c in 0..dim {
+                    kc[(r, c)] += rho * m[r] * m[c];
+                }
+            }
+        }
+        // modes that vanish entirely under the mask (a z translation of a loading-layer
+        // aggregate): decoupled
+        for d in 0..dim {
+            if kc[(d, d)] == 0.0 {
+                kc[(d, d)] = 1.0;
+            }
+        }
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::linalg::cholesky::llt::factor;
+        let mut buf = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
+            dim,
+            faer::Par::Seq,
+            Default::default(),
+        ));
+        factor::cholesky_in_place(
+            kc.as_mut(),
+            Default::default(),
+            faer::Par::Seq,
+            MemStack::new(&mut buf),
+            Default::default(),
+        )
+        .ok()?;
+        coarse.factor = kc;
+        Some(coarse)
+    }
+
+    /// z += Φ K̃c⁻¹ Φᵀ r.
+    fn correct(
+        &self,
+        positions: &[[f64; 3]],
+        fixed: &[bool],
+        r: &[f64],
+        z: &mut [f64],
+        g: &mut faer::Mat<f64>,
+    ) {
+        use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+        g.fill(0.0);
+        for (i, &p) in positions.iter().enumerate() {
+            let phi = self.phi(i, p, fixed);
+            let a = 6 * self.agg[i] as usize;
+            for m in 0..6 {
+                let mut s = 0.0;
+                for d in 0..6 {
+                    s += phi[d][m] * r[6 * i + d];
+                }
+                g[(a + m, 0)] += s;
+            }
+        }
+        let mut buf = MemBuffer::new(StackReq::EMPTY);
+        faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(
+            self.factor.as_ref(),
+            faer::Conj::No,
+            g.as_mut(),
+            faer::Par::Seq,
+            MemStack::new(&mut buf),
+        );
+        let g = &*g;
+        z.par_chunks_mut(6 * CHUNK).enumerate().for_each(|(c, zc)| {
+            for (m, zi) in zc.chunks_mut(6).enumerate() {
+                let i = c * CHUNK + m;
+                let phi = self.phi(i, positions[i], fixed);
+                let a = 6 * self.agg[i] as usize;
+                for d in 0..6 {
+                    let mut s = 0.0;
+                    for k in 0..6 {
+                        s += phi[d][k] * g[(a + k, 0)];
+                    }
+                    zi[d] += s;
+                }
+            }
+        });
+    }
+}
+
+/// The Galerkin-best combination of two affine fields (uniform axial strain with the prescribed
+/// top displacement, uniform lateral expansion) as the CG start: (x₀, r₀ = b − K x₀).
+fn initial_guess(
+    op: &StaticOperator,
+    sample: &Sample,
+    fixed: &[bool],
+    x_p: &[f64],
+    b: &[f64],
+    ws: &mut Workspace,
+) -> (Vec<f64>, Vec<f64>) {
+    let nd = op.n_dof();
+    let delta = -x_p.iter().fold(0.0f64, |a, &v| a.min(v));
+    let h = sample.loaded_length_m;
+    let z0 = sample
+        .bottom
+        .iter()
+        .map(|&a| sample.positions[a as usize][2])
+        .fold(f64::INFINITY, f64::min);
+    let n = op.n;
+    let c = [0, 1].map(|k| sample.positions.iter().map(|p| p[k]).sum::<f64>() / n as f64);
+    let mut v = [vec![0.0; nd], vec![0.0; nd]];
+    for (i, p) in sample.positions.iter().enumerate() {
+        v[0][6 * i + 2] = -delta * (p[2] - z0) / h;
+        v[1][6 * i] = delta * (p[0] - c[0]) / h;
+        v[1][6 * i + 1] = delta * (p[1] - c[1]) / h;
+    }
+    for vk in v.iter_mut() {
+        mask(fixed, vk);
+    }
+    let mut kv = [vec![0.0; nd], vec![0.0; nd]];
+    for k in 0..2 {
+        op.apply_with(&v[k], &mut kv[k], ws);
+        mask(fixed, &mut kv[k]);
+    }
+    let m = [
+        [pdot(&v[0], &kv[0]), pdot(&v[0], &kv[1])],
+        [pdot(&v[1], &kv[0]), pdot(&v[1], &kv[1])],
+    ];
+    let m01 = 0.5 * (m[0][1] + m[1][0]);
+    let f = [pdot(&v[0], b), pdot(&v[1], b)];
+    let det = m[0][0] * m[1][1] - m01 * m01;
+    let mut x = vec![0.0; nd];
+    let mut r = b.to_vec();
+    if delta > 0.0 && det > 0.0 && det.is_finite() {
+        let alpha = [
+            (f[0] * m[1][1] - m01 * f[1]) / det,
+            (m[0][0] * f[1] - m01 * f[0]) / det,
+        ];
+        for k in 0..2 {
+            axpy(alpha[k], &v[k], &mut x);
+            axpy(-alpha[k], &kv[k], &mut r);
+        }
+    }
+    (x, r)
+}
+
 fn solve_cg(
     op: &StaticOperator,
     sample: &Sample,
@@ -890,7 +1264,18 @@ fn solve_cg(
         (1e-3 * params.tolerance).clamp(INNER_TOLERANCE_SOLVE[0], INNER_TOLERANCE_SOLVE[1]);
     let modes = rigid_modes(sample, op.radius);
     let blocks = op.block_jacobi(fixed);
-    let precondition = |r: &[f64], z: &mut [f64]| {
+    let positions = &sample.positions;
+    let coarse = match params.method {
+        StaticMethod::Cg => Coarse::new(
+            op,
+            positions,
+            fixed,
+            params.aggregate_d * sample.brick.diameter_m,
+        ),
+        _ => None,
+    };
+    let mut g = faer::Mat::<f64>::zeros(coarse.as_ref().map_or(0, |c| c.factor.nrows()), 1);
+    let mut precondition = |r: &[f64], z: &mut [f64]| {
         z.par_chunks_mut(6 * CHUNK).enumerate().for_each(|(c, zc)| {
             for (m, zi) in zc.chunks_mut(6).enumerate() {
                 let i = c * CHUNK + m;
@@ -904,6 +1289,9 @@ fn solve_cg(
                 }
             }
         });
+        if let Some(coarse) = &coarse {
+            coarse.correct(positions, fixed, r, z, &mut g);
+        }
         mask(fixed, z);
         project(&modes, z);
         mask(fixed, z);
@@ -914,8 +1302,8 @@ fn solve_cg(
     let mut b: Vec<f64> = y.iter().map(|v| -v).collect();
     mask(fixed, &mut b);
     let bnorm = pdot(&b, &b).sqrt();
-    let mut x = vec![0.0; nd];
-    let (mut r, mut z, mut p, mut q) = (b.clone(), vec![0.0; nd], vec![0.0; nd], vec![0.0; nd]);
+    let (mut x, mut r) = initial_guess(op, sample, fixed, x_p, &b, &mut ws);
+    let (mut z, mut p, mut q) = (vec![0.0; nd], vec![0.0; nd], vec![0.0; nd]);
     let mut iterations = 0usize;
     let mut relative = 1.0;
     if bnorm > 0.0 {
@@ -969,7 +1357,7 @@ fn solve_cg(
     }
     if relative.is_nan() || relative > params.tolerance {
         return Err(CoreError::NotConverged {
-            method: StaticMethod::Cg.name(),
+            method: params.method.name(),
             iterations,
             relative_residual: relative,
             tolerance: params.tolerance,
