@@ -38,7 +38,11 @@ fn main() {
         .map(|s| StaticMethod::from_name(s).expect("--methods"))
         .collect();
     let threads: usize = get("--threads").map_or(1, |s| s.parse().expect("--threads"));
-    let tolerance: f64 = get("--tolerance").map_or(1e-8, |s| s.parse().expect("--tolerance"));
+    let tolerances: Vec<f64> = get("--tolerance")
+        .unwrap_or_else(|| "1e-7".into())
+        .split(',')
+        .map(|s| s.parse().expect("--tolerance"))
+        .collect();
     let max_iterations: usize =
         get("--max-iterations").map_or(200_000, |s| s.parse().expect("--max-iterations"));
     let aggregates: Vec<f64> = get("--aggregate")
@@ -92,7 +96,7 @@ fn main() {
             };
             direct(&sample, &material, &engine, base);
         }
-        let runs: Vec<(StaticMethod, f64)> = methods
+        let runs: Vec<(StaticMethod, f64, f64)> = methods
             .iter()
             .flat_map(|&m| {
                 let a: Vec<f64> = if m == StaticMethod::Cg {
@@ -102,8 +106,9 @@ fn main() {
                 };
                 a.into_iter().map(move |a| (m, a))
             })
+            .flat_map(|(m, a)| tolerances.iter().map(move |&t| (m, a, t)))
             .collect();
-        for &(method, aggregate_d) in &runs {
+        for &(method, aggregate_d, tolerance) in &runs {
             let engine = EngineParams {
                 threads,
                 surface_rule: rule,
@@ -119,7 +124,7 @@ fn main() {
             };
             match solve_modulus(&sample, &material, &engine, &params) {
                 Ok(r) => println!(
-                    "{:<18} {:>5} {:>6} {:>12} {:>10.2} {:>15.8e} {:>6.4} {:>8.4} {:>10.2e} {:>8}  aggregate {aggregate_d}",
+                    "{:<18} {:>5} {:>6} {:>12} {:>10.2} {:>15.8e} {:>6.4} {:>8.6} {:>10.2e} {:>8}  aggregate {aggregate_d} tolerance {tolerance:e}",
                     r.method,
                     base,
                     r.n_automata,

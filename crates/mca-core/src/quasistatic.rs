@@ -43,14 +43,38 @@
 //! needs only operator applications, which are gathers over the same CSR pair lists as the
 //! engine (bit-identical for any thread count). Each application solves the mean-stress system
 //! H' σm = rhs by an inner Jacobi-preconditioned CG, converged to 1e-13 relative in
-//! [`StaticOperator::apply`] (linear and symmetric to round-off) and to 1e-3 × the outer tolerance
-//! inside the solve; H' is well conditioned for moderate ν
-//! (κ ≈ 1/(1 − D): 3.3 at ν = 0.3), so the inner solve takes 15–20 cheap scalar iterations.
-//! The outer preconditioner is the 6×6 block Jacobi of the local (D = 0) stiffness. An assembled
-//! sparse Cholesky would need the σm coupling in the matrix: eliminated, (A⁻¹ − (D/2)PᵀH⁻¹P)⁻¹
-//! is dense; kept, the system in (u, θ, σm) is quasi-definite (indefinite) and needs an LDLᵀ with
-//! 3D fill-in; see docs/performance.md "Quasi-static solver". Dynamic relaxation runs the real
-//! engine and converges like a damped wave (iterations ∝ the sample height in units of d).
+//! [`StaticOperator::apply`] (linear and symmetric to round-off) and to 1e-2 × the outer
+//! tolerance inside the solve (measured: the same outer iterations and E_eff as 1e-3 and
+//! 1e-1); H' is well conditioned for moderate ν (κ ≈ 1/(1 − D): 3.3 at ν = 0.3), so the inner
+//! solve takes 10–20 cheap scalar iterations.
+//!
+//! # The preconditioner: two levels
+//! CG starts from the Galerkin-best combination of two affine fields (uniform axial strain with
+//! the prescribed top displacement, uniform lateral expansion; two operator applications), and
+//! is preconditioned additively by
+//! - the 6×6 block Jacobi of the local (D = 0) stiffness, which removes the scale of one
+//!   automaton (the stiff rotations), plus
+//! - a coarse correction Φ K̃c⁻¹ Φᵀ on an aggregation coarse space: the automata are grouped
+//!   into cubes of [`StaticParams::aggregate_d`] diameters (default 5: ≈ 180 automata in a solid
+//!   cube), each with its six rigid-body modes (masked on the fixed degrees of freedom). The
+//!   coarse matrix is assembled pair by pair from the local stiffness plus the mean-stress
+//!   coupling ½D S₀ (G/R) (P A B)ᵀ H′⁻¹ (P A B) with H′ lumped to its row sums (exact on affine
+//!   fields, which is what the rigid modes of neighbouring aggregates build), three coarse dofs
+//!   pinned against the global rigid modes, and factored once by faer's sparse Cholesky (AMD,
+//!   sequential: deterministic), a few tenths of a second at 10⁵ automata.
+//!
+//! Block Jacobi alone leaves the long-wavelength error, which CG resolves in iterations ∝ the
+//! sample height (and more through a pore network: 590 at C = 0.3, base 30, 45 d high); the
+//! coarse space removes it down to the aggregate scale, so the iterations depend on the
+//! aggregate size rather than on the sample (measured at tolerance 1e-7: 30 / 66 / 35 against
+//! 124 / 379 / 234 for block Jacobi on solid base 20, C = 0.3 base 30, solid base 40; see
+//! docs/performance.md "Quasi-static solver"). Smaller aggregates converge in fewer iterations
+//! but factor a larger coarse matrix (3 d: 48 iterations, 0.9 s setup on the porous brick; 5 d:
+//! 66, 0.2 s; the wall time is lowest at 4–5 d). An assembled sparse Cholesky of the whole
+//! operator would need the σm coupling in the matrix: eliminated,
+//! (A⁻¹ − (D/2)PᵀH⁻¹P)⁻¹ is dense; kept, the system in (u, θ, σm) is quasi-definite
+//! (indefinite) and needs an LDLᵀ with 3D fill-in. Dynamic relaxation runs the real engine and
+//! converges like a damped wave (iterations ∝ the sample height in units of d).
 //!
 //! Determinism: every sum per automaton runs over its own pair list in ascending order and the
 //! dot products are summed over fixed chunks in a fixed order, so results are bit-identical for
@@ -58,6 +82,15 @@
 
 use std::time::Instant;
 
+use std::collections::BTreeMap;
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Conj, Mat, Par, Side};
 use mca_lattice::Sample;
 use nalgebra::Matrix6;
 use rayon::prelude::*;
@@ -75,9 +108,13 @@ const CHUNK: usize = 512;
 /// Relative tolerance of the inner mean-stress solve in [`StaticOperator::apply`] (keeps the
 /// operator linear and symmetric to round-off).
 const INNER_TOLERANCE: f64 = 1e-13;
-/// The CG solve uses 1e-3 × its own tolerance, within these bounds: an operator error far below
-/// the outer residual does not change the outer iterations (measured: same iteration counts).
-const INNER_TOLERANCE_SOLVE: [f64; 2] = [1e-13, 1e-10];
+/// The CG solve converges the inner solve to this factor × its own tolerance, within
+/// [`INNER_TOLERANCE_SOLVE`]: the operator is then linear and symmetric to a hundredth of the
+/// outer residual. Measured (C = 0.3 brick, base 30, outer 1e-5 … 1e-10): factors 1e-3, 1e-2
+/// and 1e-1 give the same outer iterations and E_eff to 2e-8 relative (1e-1 at outer 1e-5:
+/// 1.6e-7); 1e-2 keeps a decade of margin.
+const INNER_TOLERANCE_FACTOR: f64 = 1e-2;
+const INNER_TOLERANCE_SOLVE: [f64; 2] = [1e-13, 1e-8];
 /// Iteration cap of the inner mean-stress solve.
 const INNER_MAX_ITERATIONS: usize = 20_000;
 
@@ -125,7 +162,10 @@ pub struct StaticParams {
     pub strain: f64,
     /// Relative residual ‖r‖/‖b‖ at which the solve stops (forces and torques/R of the free
     /// degrees of freedom, b the out-of-balance force of the prescribed displacement alone).
-    /// Default 1e-8.
+    /// Default 1e-7: measured against 1e-11 (C = 0.3 base 30, solid base 20 and 40), E_eff is
+    /// within 1e-7 relative at 1e-7, within 6e-6 at 1e-6 and off by up to 6e-5 at 1e-5; 1e-6
+    /// meets the 1e-5 target with only 1.6× margin at base 40 (the error grows with the size),
+    /// so the default keeps a decade more.
     pub tolerance: f64,
     /// Iteration cap (CG iterations, or engine steps for dynamic relaxation). Default 100 000.
     pub max_iterations: usize,
@@ -139,7 +179,7 @@ impl Default for StaticParams {
     fn default() -> Self {
         StaticParams {
             strain: 1e-4,
-            tolerance: 1e-8,
+            tolerance: 1e-7,
             max_iterations: 100_000,
             method: StaticMethod::Cg,
             aggregate_d: 5.0,
@@ -911,8 +951,15 @@ struct Coarse {
     /// 1 / the aggregate edge, 1/m.
     inv_edge: f64,
     radius: f64,
-    /// Lower Cholesky factor of the coarse matrix (dimension 6 × aggregates).
-    factor: faer::Mat<f64>,
+    /// 6 × aggregates.
+    dim: usize,
+    /// The coarse dofs pinned to remove the global rigid modes (x, y translation and z
+    /// rotation of aggregate 0).
+    pinned: [usize; 3],
+    /// The sparse Cholesky factor of the coarse matrix (AMD ordering, faer, sequential).
+    /// Always set in a constructed `Coarse`.
+    symbolic: Option<SymbolicCholesky<usize>>,
+    values: Vec<f64>,
 }
 
 impl Coarse {
@@ -983,10 +1030,14 @@ impl Coarse {
             centre,
             inv_edge: 1.0 / edge,
             radius: op.radius,
-            factor: faer::Mat::zeros(0, 0),
+            dim: 6 * na,
+            pinned: [0; 3],
+            symbolic: None,
+            values: Vec::new(),
         };
         let dim = 6 * na;
-        let mut kc = faer::Mat::<f64>::zeros(dim, dim);
+        // 6×6 blocks (row aggregate, column aggregate), summed in a fixed order
+        let mut kc: BTreeMap<(u32, u32), [[f64; 6]; 6]> = BTreeMap::new();
         let phis: Vec<[[f64; 6]; 6]> = (0..n).map(|i| coarse.phi(i, positions[i], fixed)).collect();
         // Φᵀ K₀ Φ, pair by pair (element matrices from `pair_force`)
         let k = op.g_over_r;
@@ -1021,15 +1072,26 @@ impl Coarse {
                     kphi[9 + r][col] = -tj[r] * inv_r;
                 }
             }
-            let global = |c: usize| 6 * if c < 6 { ai } else { aj } + c % 6;
-            for row in 0..ncol {
+            let mut local = [[0.0; 12]; 12];
+            for (row, out) in local.iter_mut().enumerate().take(ncol) {
                 let (pi, pj) = (column(row, i, ai), column(row, j, aj));
-                for col in 0..ncol {
+                for (col, o) in out.iter_mut().enumerate().take(ncol) {
                     let mut s = 0.0;
                     for d in 0..6 {
                         s += pi[d] * kphi[d][col] + pj[d] * kphi[6 + d][col];
                     }
-                    kc[(global(row), global(col))] += s;
+                    *o = s;
+                }
+            }
+            let aggs = [ai, aj];
+            for (rb, &ra) in aggs.iter().enumerate().take(ncol / 6) {
+                for (cb, &ca) in aggs.iter().enumerate().take(ncol / 6) {
+                    let block = kc.entry((ra as u32, ca as u32)).or_insert([[0.0; 6]; 6]);
+                    for m in 0..6 {
+                        for l in 0..6 {
+                            block[m][l] += local[6 * rb + m][6 * cb + l];
+                        }
+                    }
                 }
             }
         }
@@ -1075,75 +1137,70 @@ impl Coarse {
                 let c = op.half_d * op.area0 * k / h_ii;
                 for &(a, va) in &w {
                     for &(b, vb) in &w {
+                        let block = kc.entry((a as u32, b as u32)).or_insert([[0.0; 6]; 6]);
                         for m in 0..6 {
                             for l in 0..6 {
-                                kc[(6 * a + m, 6 * b + l)] += c * va[m] * vb[l];
+                                block[m][l] += c * va[m] * vb[l];
                             }
                         }
                     }
                 }
             }
         }
-        // the global rigid modes (x, y translation, rotation about z): a penalty ρ c cᵀ
-        let g = [0, 1].map(|k| positions.iter().map(|p| p[k]).sum::<f64>() / n as f64);
-        let mut modes = vec![vec![0.0; dim]; 3];
-        for a in 0..na {
-            modes[0][6 * a] = 1.0;
-            modes[1][6 * a + 1] = 1.0;
-            modes[2][6 * a] = -(coarse.centre[a][1] - g[1]);
-            modes[2][6 * a + 1] = coarse.centre[a][0] - g[0];
-            modes[2][6 * a + 5] = edge;
-        }
-        for m in 0..3 {
-            for l in 0..m {
-                let d: f64 = modes[m].iter().zip(&modes[l]).map(|(x, y)| x * y).sum();
-                let (head, tail) = modes.split_at_mut(m);
-                tail[0]
-                    .iter_mut()
-                    .zip(&head[l])
-                    .for_each(|(x, y)| *x -= d * y);
-            }
-            let norm = modes[m].iter().map(|x| x * x).sum::<f64>().sqrt();
-            modes[m].iter_mut().for_each(|x| *x /= norm);
-        }
-        let mut rho = 0.0;
-        for d in 0..dim {
-            rho += kc[(d, d)];
-        }
-        rho /= dim as f64;
-        for m in &modes {
-            for r in 0..dim {
-                if m[r] == 0.0 {
-                    continue;
-                }
-                for c in 0..dim {
-                    kc[(r, c)] += rho * m[r] * m[c];
+        // the global rigid modes (x, y translation, rotation about z) span the null space;
+        // the coarse residual is orthogonal to them, so pinning three coarse dofs on which they
+        // are independent (x, y translation and z rotation of aggregate 0) gives a solution up
+        // to a rigid mode, which the CG projects out afterwards
+        coarse.pinned = [0, 1, 5];
+        let pinned = coarse.pinned;
+        let mut triplets = Vec::with_capacity(36 * kc.len() + dim);
+        let mut diag = vec![0.0; dim];
+        for (&(a, b), block) in &kc {
+            for (m, row) in block.iter().enumerate() {
+                for (l, &v) in row.iter().enumerate() {
+                    let (r, c) = (6 * a as usize + m, 6 * b as usize + l);
+                    if r == c {
+                        diag[r] = v;
+                    }
+                    if v != 0.0 && r >= c && !pinned.contains(&r) && !pinned.contains(&c) {
+                        triplets.push(Triplet::new(r, c, v));
+                    }
                 }
             }
         }
-        // modes that vanish entirely under the mask (a z translation of a loading-layer
-        // aggregate): decoupled
-        for d in 0..dim {
-            if kc[(d, d)] == 0.0 {
-                kc[(d, d)] = 1.0;
+        // pinned dofs, and modes that vanish entirely under the mask (a z translation of a
+        // loading-layer aggregate): decoupled
+        for (d, &v) in diag.iter().enumerate() {
+            if pinned.contains(&d) || v == 0.0 {
+                triplets.push(Triplet::new(d, d, 1.0));
             }
         }
-        use faer::dyn_stack::{MemBuffer, MemStack};
-        use faer::linalg::cholesky::llt::factor;
-        let mut buf = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
-            dim,
-            faer::Par::Seq,
-            Default::default(),
-        ));
-        factor::cholesky_in_place(
-            kc.as_mut(),
-            Default::default(),
-            faer::Par::Seq,
-            MemStack::new(&mut buf),
+        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &triplets).ok()?;
+        let symbolic = factorize_symbolic_cholesky(
+            matrix.symbolic(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
             Default::default(),
         )
         .ok()?;
-        coarse.factor = kc;
+        let mut values = vec![0.0; symbolic.len_val()];
+        let mut buf = MemBuffer::new(
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+        );
+        symbolic
+            .factorize_numeric_llt(
+                &mut values,
+                matrix.as_ref(),
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut buf),
+                Default::default(),
+            )
+            .ok()?;
+
+        coarse.symbolic = Some(symbolic);
+        coarse.values = values;
         Some(coarse)
     }
 
@@ -1154,9 +1211,9 @@ impl Coarse {
         fixed: &[bool],
         r: &[f64],
         z: &mut [f64],
-        g: &mut faer::Mat<f64>,
+        g: &mut Mat<f64>,
+        buf: &mut MemBuffer,
     ) {
-        use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
         g.fill(0.0);
         for (i, &p) in positions.iter().enumerate() {
             let phi = self.phi(i, p, fixed);
@@ -1169,14 +1226,17 @@ impl Coarse {
                 g[(a + m, 0)] += s;
             }
         }
-        let mut buf = MemBuffer::new(StackReq::EMPTY);
-        faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(
-            self.factor.as_ref(),
-            faer::Conj::No,
-            g.as_mut(),
-            faer::Par::Seq,
-            MemStack::new(&mut buf),
-        );
+        for &d in &self.pinned {
+            g[(d, 0)] = 0.0;
+        }
+        if let Some(symbolic) = &self.symbolic {
+            LltRef::new(symbolic, &self.values).solve_in_place_with_conj(
+                Conj::No,
+                g.as_mut(),
+                Par::Seq,
+                MemStack::new(buf),
+            );
+        }
         let g = &*g;
         z.par_chunks_mut(6 * CHUNK).enumerate().for_each(|(c, zc)| {
             for (m, zi) in zc.chunks_mut(6).enumerate() {
@@ -1260,10 +1320,12 @@ fn solve_cg(
 ) -> Result<Solution, CoreError> {
     let nd = op.n_dof();
     let mut ws = op.workspace();
-    ws.inner_tolerance =
-        (1e-3 * params.tolerance).clamp(INNER_TOLERANCE_SOLVE[0], INNER_TOLERANCE_SOLVE[1]);
+    ws.inner_tolerance = (INNER_TOLERANCE_FACTOR * params.tolerance)
+        .clamp(INNER_TOLERANCE_SOLVE[0], INNER_TOLERANCE_SOLVE[1]);
+
     let modes = rigid_modes(sample, op.radius);
     let blocks = op.block_jacobi(fixed);
+
     let positions = &sample.positions;
     let coarse = match params.method {
         StaticMethod::Cg => Coarse::new(
@@ -1274,7 +1336,13 @@ fn solve_cg(
         ),
         _ => None,
     };
-    let mut g = faer::Mat::<f64>::zeros(coarse.as_ref().map_or(0, |c| c.factor.nrows()), 1);
+    let mut g = Mat::<f64>::zeros(coarse.as_ref().map_or(0, |c| c.dim), 1);
+    let mut buf = MemBuffer::new(coarse.as_ref().map_or(StackReq::EMPTY, |c| {
+        c.symbolic.as_ref().map_or(StackReq::EMPTY, |s| {
+            s.solve_in_place_scratch::<f64>(1, Par::Seq)
+        })
+    }));
+
     let mut precondition = |r: &[f64], z: &mut [f64]| {
         z.par_chunks_mut(6 * CHUNK).enumerate().for_each(|(c, zc)| {
             for (m, zi) in zc.chunks_mut(6).enumerate() {
@@ -1290,7 +1358,7 @@ fn solve_cg(
             }
         });
         if let Some(coarse) = &coarse {
-            coarse.correct(positions, fixed, r, z, &mut g);
+            coarse.correct(positions, fixed, r, z, &mut g, &mut buf);
         }
         mask(fixed, z);
         project(&modes, z);

@@ -196,7 +196,7 @@ fn static_moduli_agree_with_the_explicit_compression() {
             "base {base} C {porosity}: explicit E {e_x:e} ν {nu_x}, static E {:e} ν {} ({} iterations)",
             r.e_eff_pa, r.nu_eff, r.iterations
         );
-        assert!(r.converged && r.relative_residual <= 1e-8);
+        assert!(r.converged && r.relative_residual <= StaticParams::default().tolerance);
         assert!(
             (r.e_eff_pa / e_x - 1.0).abs() < 0.01,
             "base {base} C {porosity}"
@@ -265,12 +265,62 @@ fn plain_rule_is_softer_and_face_area_closer_to_e0() {
     assert!(face.e_eff_pa < e0);
 }
 
+/// The two-level preconditioner (block Jacobi + aggregation coarse space) changes the path, not
+/// the answer: on a porous brick it lands on the block-Jacobi CG's moduli to 1e-6, in fewer
+/// iterations (measured: 2058-automaton C = 0.3 brick, tolerance 1e-10).
+#[test]
+fn two_level_cg_agrees_with_block_jacobi_cg() {
+    let sample = fcc(10.0, 15.0, 0.3, 1);
+    let run = |method| {
+        solve_modulus(
+            &sample,
+            &zro2_elastic(),
+            &EngineParams::default(),
+            &StaticParams {
+                method,
+                tolerance: 1e-10,
+                ..StaticParams::default()
+            },
+        )
+        .unwrap()
+    };
+    let two = run(StaticMethod::Cg);
+    let bj = run(StaticMethod::CgBlockJacobi);
+    eprintln!(
+        "two-level {} iterations E {:e} ν {}; block Jacobi {} iterations E {:e} ν {}",
+        two.iterations, two.e_eff_pa, two.nu_eff, bj.iterations, bj.e_eff_pa, bj.nu_eff
+    );
+    assert_eq!((two.method, bj.method), ("cg", "cg-block-jacobi"));
+    assert!((two.e_eff_pa / bj.e_eff_pa - 1.0).abs() < 1e-6);
+    assert!((two.nu_eff / bj.nu_eff - 1.0).abs() < 1e-6);
+    assert!(two.iterations < bj.iterations);
+    // any aggregate size is a valid preconditioner
+    for aggregate_d in [2.0, 20.0] {
+        let r = solve_modulus(
+            &sample,
+            &zro2_elastic(),
+            &EngineParams::default(),
+            &StaticParams {
+                tolerance: 1e-10,
+                aggregate_d,
+                ..StaticParams::default()
+            },
+        )
+        .unwrap();
+        assert!(
+            (r.e_eff_pa / bj.e_eff_pa - 1.0).abs() < 1e-6,
+            "{aggregate_d}"
+        );
+    }
+}
+
 #[test]
 fn one_and_two_threads_are_bit_identical() {
     // 2058 automata, 11 k pairs: several chunks of 512
     let sample = fcc(10.0, 15.0, 0.2, 3);
     for (method, tolerance) in [
         (StaticMethod::Cg, 1e-8),
+        (StaticMethod::CgBlockJacobi, 1e-8),
         (StaticMethod::DynamicRelaxation, 1e-4),
     ] {
         let reports: Vec<_> = [1, 2]
@@ -352,7 +402,7 @@ fn errors_are_typed_and_name_their_key() {
         } => {
             assert_eq!(*method, "cg");
             assert_eq!(*iterations, 3);
-            assert!(*relative_residual > 1e-8);
+            assert!(*relative_residual > StaticParams::default().tolerance);
         }
         other => panic!("{other}"),
     }
@@ -379,6 +429,13 @@ fn errors_are_typed_and_name_their_key() {
             },
             "static.max_iterations",
         ),
+        (
+            StaticParams {
+                aggregate_d: 0.5,
+                ..StaticParams::default()
+            },
+            "static.aggregate_d",
+        ),
     ] {
         let err = solve_modulus(&sample, &m, &e, &params).unwrap_err();
         assert!(err.to_string().starts_with(key), "{err}");
@@ -387,6 +444,10 @@ fn errors_are_typed_and_name_their_key() {
     assert_eq!(
         StaticMethod::from_name("dynamic-relaxation"),
         Some(StaticMethod::DynamicRelaxation)
+    );
+    assert_eq!(
+        StaticMethod::from_name("cg-block-jacobi"),
+        Some(StaticMethod::CgBlockJacobi)
     );
     assert_eq!(StaticMethod::from_name("lu"), None);
 }
