@@ -66,9 +66,10 @@
 //! Block Jacobi alone leaves the long-wavelength error, which CG resolves in iterations ∝ the
 //! sample height (and more through a pore network: 590 at C = 0.3, base 30, 45 d high); the
 //! coarse space removes it down to the aggregate scale, so the iterations depend on the
-//! aggregate size rather than on the sample (measured at tolerance 1e-7: 30 / 66 / 35 against
-//! 124 / 379 / 234 for block Jacobi on solid base 20, C = 0.3 base 30, solid base 40; see
-//! docs/performance.md "Quasi-static solver"). Smaller aggregates converge in fewer iterations
+//! aggregate size rather than on the sample (measured at tolerance 1e-7: 38 / 66 / 35 against
+//! 98 / 379 / 178 for block Jacobi on solid base 20, C = 0.3 base 30, solid base 40, and
+//! 146 / 591 / 292 for the former zero-start block-Jacobi CG at 1e-8; see docs/performance.md
+//! "Quasi-static solver"). Smaller aggregates converge in fewer iterations
 //! but factor a larger coarse matrix (3 d: 48 iterations, 0.9 s setup on the porous brick; 5 d:
 //! 66, 0.2 s; the wall time is lowest at 4–5 d). An assembled sparse Cholesky of the whole
 //! operator would need the σm coupling in the matrix: eliminated,
