@@ -1,11 +1,15 @@
 //! Times the quasi-static methods on ZrO2 fcc bricks (height 1.5 × base, d = 1 µm; solid unless
 //! `--porosity`).
 //!
-//! `cargo run --release -p mca-core --example static_methods -- [--base 20,30,40] [--methods cg,dynamic-relaxation]
-//!  [--threads 1] [--tolerance 1e-8] [--max-iterations N] [--nu 0.3] [--rule face-area]
-//!  [--predictor two-pass] [--profile-apply] [--porosity 0] [--seed 1]`
+//! `cargo run --release -p mca-core --example static_methods -- [--base 20,30,40]
+//!  [--methods cg,cg-block-jacobi,dynamic-relaxation,direct] [--threads 1] [--tolerance 1e-7]
+//!  [--max-iterations N] [--nu 0.3] [--rule face-area] [--predictor two-pass] [--profile-apply]
+//!  [--porosity 0] [--seed 1] [--aggregate 5] [--explicit]`
 //!
-//! Prints one line per (base, method): n, iterations, wall s, E_eff, E_eff/E0, ν_eff, residual.
+//! Prints one line per (base, method, aggregate, tolerance): n, iterations, wall s, E_eff,
+//! E_eff/E0, ν_eff, residual. `--tolerance` and `--aggregate` (the `cg` coarse aggregate edge in
+//! diameters) take lists. `--explicit` first runs the explicit elastic modulus run of
+//! `cargo xtask solver-check` (0.5 m/s to 0.4 % strain, no fracture) on the same brick.
 //! The method `direct` (example only, not a [`StaticMethod`]) assembles
 //! [`StaticOperator::assembled`] and factors it with faer 0.24's sparse Cholesky (LLᵀ for ν = 0,
 //! where there is no mean-stress coupling; LDLᵀ of the quasi-definite augmented system in
@@ -86,6 +90,41 @@ fn main() {
                 ..EngineParams::default()
             };
             profile_apply(&sample, &material, &engine);
+        }
+        if args.iter().any(|a| a == "--explicit") {
+            // the explicit elastic modulus run of `cargo xtask solver-check`: 0.5 m/s to 0.4 %
+            let engine = EngineParams {
+                threads,
+                surface_rule: rule,
+                predictor,
+                fracture: mca_core::Fracture::None,
+                ..EngineParams::default()
+            };
+            let scene = mca_core::CompressionScene {
+                max_strain: 0.004,
+                ..mca_core::CompressionScene::default()
+            };
+            let r = mca_core::run_compression(
+                &sample,
+                &material,
+                &engine,
+                &scene,
+                &mut mca_core::NoObserver,
+            )
+            .expect("explicit run");
+            println!(
+                "{:<18} {:>5} {:>6} {:>12} {:>10.2} {:>15.8e} {:>6.4} {:>8.6} {:>10} {:>8}  steps",
+                "explicit",
+                base,
+                sample.len(),
+                r.summary.steps,
+                r.summary.wall_s,
+                r.summary.e_eff_pa,
+                r.summary.e_eff_pa / material.young_modulus_pa,
+                r.summary.nu_eff,
+                "-",
+                threads
+            );
         }
         if with_direct {
             let engine = EngineParams {
