@@ -2,8 +2,9 @@
 //! one sample twice, with and without the saving, one thread, in one process:
 //! - an elastic-only scene skips the fracture stage (strength `inf`) against a strength so high
 //!   that nothing breaks but every pair is still checked (1e30 Pa): same answer, less work;
-//! - a strength run stops once the stress has dropped below half its peak
-//!   (`loading.stop_drop_fraction = 0.5`, the default) against running on to the maximum strain;
+//! - a strength run stops 1 % strain past its peak or once the stress has dropped below half the
+//!   peak (`loading.stop_strain_past_peak = 0.01`, `loading.stop_drop_fraction = 0.5`, the
+//!   defaults) against running on to the maximum strain;
 //! - solid fragments not connected to both loading layers are removed before the run
 //!   (`sample.remove_fragments`, the default) against simulating them;
 //! - the modulus from the static solver against the explicit elastic loading.
@@ -60,12 +61,13 @@ const SAVINGS: &[Saving] = &[
         same: "e_eff_pa",
     },
     Saving {
-        name: "strength run stops at half the peak (C = 0.3) instead of at 5 % strain",
+        name: "strength run stops 1 % strain past the peak (C = 0.3) instead of at 5 % strain",
         with: &["sample.porosity=0.3", "loading.max_strain=0.05"],
         without: &[
             "sample.porosity=0.3",
             "loading.max_strain=0.05",
             "loading.stop_drop_fraction=0",
+            "loading.stop_strain_past_peak=inf",
         ],
         same: "strength_pa",
     },

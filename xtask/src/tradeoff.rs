@@ -639,8 +639,11 @@ porosity point, which usually dominates everything else.
 The engine is undamped by design (mca-model.md §8): there is no damping knob to study. Pores
 disconnected from the loading path are removed before the run (`sample.remove_fragments`, on by
 default), elastic-only scenes (`material.strength_pa = inf`, `fracture.criterion = \"none\"`)
-skip the fracture stage, and strength runs stop once the stress has fallen below
-`loading.stop_drop_fraction` of its peak.
+skip the fracture stage, and strength runs stop 1 % strain past the peak
+(`loading.stop_strain_past_peak`) or once the stress has fallen below
+`loading.stop_drop_fraction` of it. `cargo xtask savings` measures each of these
+([docs/savings.md](savings.md)); `cargo xtask solver-check` compares the static and explicit
+moduli side by side ([docs/solver-check.md](solver-check.md)).
 ";
 
 #[cfg(test)]

@@ -70,6 +70,7 @@ pub struct LoadingSection {
     pub ramp_time_s: Option<f64>,
     pub max_strain: Option<f64>,
     pub stop_drop_fraction: Option<f64>,
+    pub stop_strain_past_peak: Option<f64>,
     pub max_steps: Option<u64>,
 }
 
@@ -131,6 +132,7 @@ pub struct StaticSection {
     pub tolerance: Option<f64>,
     pub max_iterations: Option<usize>,
     pub method: Option<String>,
+    pub aggregate_d: Option<f64>,
 }
 
 /// The solver of a run.
@@ -242,6 +244,9 @@ impl ResolvedRun {
         if let Some(v) = l.stop_drop_fraction {
             loading.stop_drop_fraction = v;
         }
+        if let Some(v) = l.stop_strain_past_peak {
+            loading.stop_strain_past_peak = v;
+        }
         if let Some(v) = l.max_steps {
             loading.max_steps = v;
         }
@@ -278,10 +283,13 @@ impl ResolvedRun {
         if let Some(v) = st.max_iterations {
             static_params.max_iterations = v;
         }
+        if let Some(v) = st.aggregate_d {
+            static_params.aggregate_d = v;
+        }
         if let Some(name) = &st.method {
             static_params.method = mca_core::StaticMethod::from_name(name).ok_or_else(|| {
                 input_error(format!(
-                    "static.method = \"{name}\" is unknown: allowed values are \"cg\", \"dynamic-relaxation\""
+                    "static.method = \"{name}\" is unknown: allowed values are \"cg\", \"cg-block-jacobi\", \"dynamic-relaxation\""
                 ))
             })?;
         }

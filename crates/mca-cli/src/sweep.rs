@@ -254,7 +254,7 @@ density_kg_m3 = 6000
 strength_pa = inf
 [loading]
 max_strain = 0.002
-velocity_m_s = 2
+velocity_m_s = 0.5
 "#;
 
     #[test]

@@ -42,6 +42,10 @@ pub struct CompressionScene {
     /// Stop when, after the peak and after the first broken pair, the stress fell below this
     /// fraction of the peak. Default 0.5.
     pub stop_drop_fraction: f64,
+    /// Stop when, after the first broken pair, the strain has run this far past the strain of
+    /// the peak without a new peak (a strength run needs no more). Default 0.01;
+    /// `f64::INFINITY` never stops on it (full post-peak diagrams, Fig. 8).
+    pub stop_strain_past_peak: f64,
     /// Hard cap on steps. Default 10 000 000.
     pub max_steps: u64,
     /// Loading-diagram row interval in steps. `0` (the default): one row per 1/1000 of
@@ -60,6 +64,7 @@ impl Default for CompressionScene {
             ramp_time_s: None,
             max_strain: 0.05,
             stop_drop_fraction: 0.5,
+            stop_strain_past_peak: 0.01,
             max_steps: 10_000_000,
             row_every_steps: 0,
             progress_every_steps: 1000,
@@ -85,6 +90,14 @@ impl CompressionScene {
             self.max_strain > 0.0 && self.max_strain < 0.5,
             "must be in (0, 0.5)",
         )?;
+        // infinity is allowed: it means "never"
+        if self.stop_strain_past_peak.is_nan() || self.stop_strain_past_peak <= 0.0 {
+            return Err(CoreError::OutOfRange {
+                key: "loading.stop_strain_past_peak",
+                value: self.stop_strain_past_peak,
+                requirement: "must be > 0 (inf: never)",
+            });
+        }
         check(
             "loading.stop_drop_fraction",
             self.stop_drop_fraction,
@@ -119,6 +132,8 @@ impl CompressionScene {
 pub enum StopReason {
     MaxStrain,
     StressDrop,
+    /// The strain ran `stop_strain_past_peak` past the peak after fracture began.
+    PastPeak,
     MaxSteps,
     /// The observer asked to stop.
     Cancelled,
@@ -336,11 +351,17 @@ impl<'s> CompressionRun<'s> {
                     stop = StopReason::MaxStrain;
                     break;
                 }
-                if sim.broken_pairs() > 0
+                // 0 means never (a negative reaction after fracture would otherwise trigger it)
+                if scene.stop_drop_fraction > 0.0
+                    && sim.broken_pairs() > 0
                     && strain > peak.1
                     && stress < scene.stop_drop_fraction * peak.0
                 {
                     stop = StopReason::StressDrop;
+                    break;
+                }
+                if sim.broken_pairs() > 0 && strain >= peak.1 + scene.stop_strain_past_peak {
+                    stop = StopReason::PastPeak;
                     break;
                 }
                 if at_progress {
@@ -435,7 +456,10 @@ impl<'s> CompressionRun<'s> {
         };
         let complete = matches!(
             stop,
-            StopReason::MaxStrain | StopReason::StressDrop | StopReason::MaxSteps
+            StopReason::MaxStrain
+                | StopReason::StressDrop
+                | StopReason::PastPeak
+                | StopReason::MaxSteps
         );
         RunReport {
             summary,

@@ -453,11 +453,17 @@ pub fn stop_name(stop: StopReason) -> &'static str {
     match stop {
         StopReason::MaxStrain => "max_strain",
         StopReason::StressDrop => "stress_drop",
+        StopReason::PastPeak => "past_peak",
         StopReason::MaxSteps => "max_steps",
         StopReason::Cancelled => "cancelled",
         StopReason::NonFinite => "non_finite",
     }
 }
+
+/// Above this ratio of kinetic to internal energy in the fit window, the loading was not
+/// quasi-static and E_eff is off the static equilibrium by more than 1 % (measured:
+/// docs/stability-extremes.md, C = 0.6 at 0.5 m/s reached 1.5–1.9 and 24 %; healthy runs ≤ 0.04).
+pub const QUASI_STATIC_KINETIC_RATIO: f64 = 0.05;
 
 fn finite_or_null(x: f64) -> Value {
     if x.is_finite() { json!(x) } else { Value::Null }
@@ -485,6 +491,8 @@ pub fn summary_json(
         "e_eff_rel": finite_or_null(s.e_eff_pa / resolved.material.young_modulus_pa),
         "fit_strain_window": s.fit_strain_window,
         "fit_rows": s.fit_rows,
+        "max_kinetic_ratio": finite_or_null(s.max_kinetic_ratio),
+        "quasi_static": s.max_kinetic_ratio.is_nan() || s.max_kinetic_ratio < QUASI_STATIC_KINETIC_RATIO,
         "strength_pa": finite_or_null(s.strength_pa),
         "strain_at_peak": finite_or_null(s.strain_at_peak),
         "strain_at_first_break": finite_or_null(s.strain_at_first_break),
@@ -547,6 +555,12 @@ fn print_summary(report: &RunReport, out: &Path) {
         s.n_automata, s.n_pairs, s.porosity
     );
     println!("  E_eff                {:.3} GPa", s.e_eff_pa / 1e9);
+    if s.max_kinetic_ratio >= QUASI_STATIC_KINETIC_RATIO {
+        println!(
+            "  WARNING              the loading was not quasi-static in the fit window (kinetic/internal energy up to {:.2} > {QUASI_STATIC_KINETIC_RATIO}): E_eff and nu_eff may be off by more than 1 %; lower loading.velocity_m_s or use `mca modulus`",
+            s.max_kinetic_ratio
+        );
+    }
     println!("  nu_eff               {:.4}", s.nu_eff);
     println!(
         "  strength             {:.1} MPa at strain {:.4} %",

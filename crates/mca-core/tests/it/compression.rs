@@ -106,6 +106,8 @@ fn diagram_rises_peaks_drops_and_pores_weaken() {
         velocity_m_s: 2.0,
         max_strain: 0.08,
         row_every_steps: 10,
+        // the whole post-peak branch: this test asserts the drop
+        stop_strain_past_peak: f64::INFINITY,
         ..CompressionScene::default()
     };
     let mut runs = Vec::new();
@@ -152,4 +154,54 @@ fn diagram_rises_peaks_drops_and_pores_weaken() {
         solid.0.summary.e_eff_pa
     );
     assert!(porous.0.summary.strength_pa < 0.5 * solid.0.summary.strength_pa);
+}
+
+/// A strength run stops soon after the peak (issue 6: model only what a scene needs): the
+/// default `stop_strain_past_peak` ends it 1 % strain past the peak, with the same strength and
+/// peak strain as the run that goes on to the maximum strain, in fewer steps.
+#[test]
+fn strength_runs_stop_soon_after_the_peak_with_the_same_strength() {
+    let material = Material::zro2(2.0e9);
+    let sample = fcc(5.0, 7.5, 0.3, 3);
+    let run = |scene: CompressionScene| {
+        let r = run_compression(
+            &sample,
+            &material,
+            &EngineParams::default(),
+            &scene,
+            &mut Recorder::default(),
+        )
+        .unwrap();
+        assert!(r.complete && r.error.is_none(), "{:?}", r.error);
+        r
+    };
+    let base = CompressionScene {
+        velocity_m_s: 2.0,
+        max_strain: 0.08,
+        ..CompressionScene::default()
+    };
+    let early = run(base);
+    let full = run(CompressionScene {
+        stop_strain_past_peak: f64::INFINITY,
+        stop_drop_fraction: 0.0,
+        ..base
+    });
+    assert_eq!(full.stop, StopReason::MaxStrain);
+    assert!(
+        matches!(early.stop, StopReason::PastPeak | StopReason::StressDrop),
+        "{:?}",
+        early.stop
+    );
+    // the same trajectory up to the stop: bit-identical peak
+    assert_eq!(early.summary.strength_pa, full.summary.strength_pa);
+    assert_eq!(early.summary.strain_at_peak, full.summary.strain_at_peak);
+    assert!(early.summary.final_strain <= early.summary.strain_at_peak + 0.01 + 1e-3);
+    // stopping 1 % strain past the peak instead of at 8 % saves over a quarter of the steps
+    // (measured: 3276 against 4935)
+    assert!(
+        early.summary.steps * 4 < full.summary.steps * 3,
+        "{} vs {} steps",
+        early.summary.steps,
+        full.summary.steps
+    );
 }
