@@ -185,13 +185,21 @@ coefficient the paper's Eq. 14 does not give, also matters: `engine.rotation_sti
 0 / 1 / 3 gives Eq. 15 Cmax = 0.613 / 0.752 / 0.769 and m = 2.14 / 2.35 / 2.26 on the Fig. 9
 quick preset.
 
-Paper preset cost, estimated from measured runs (not run to the end in a session): an elastic
-base-20 brick (16 464 automata, 0.4 % strain) took 90 s on one loaded core (`mca run
---set sample.base=20 --set sample.height=30 ...` as above, `--threads 1`), and the work of a run
-grows as base⁴ (automata × steps to the same strain). That puts `reproduce-fig9 --preset paper`
-(70 runs at bases 20/30/40) at about 3.2·10⁴ run-seconds, 4–5 h on two cores, and
-`reproduce-fig10 --preset paper` (loading to fracture, about 8–10× the steps) at 35–45 h. Both
-resume after an interruption without redoing finished runs.
+Paper preset, Fig. 9 (moduli, static solver), run to the end: `cargo xtask reproduce-fig9
+--preset paper` (68 runs at bases 20/30/40, up to 138 083 automata, 5 seeds) took 273 s on two
+cores and gives Eq. 15 Cmax = 0.811 ± 0.007 (paper 0.7213, ratio 1.124) and m = 2.388 ± 0.031
+(1.9026, ratio 1.255), the exponential m = 3.32 ± 0.04 (3.0872, 1.075) and Eq. 16 EP / Cmax / m
+= 0.940 / 0.747 / 2.02 (0.9472 / 0.6761 / 1.6292); E/E0 = 0.507 at C = 0.2 against the paper's
+Eq. 15 value 0.539, and 0.100 at C = 0.5 against 0.106. The same sweep with the explicit
+elastic loading was estimated at 4–5 h (an elastic base-20 brick, 0.4 % strain: 90 s on one
+loaded core; work grows as base⁴); the static and explicit moduli agree within 0.3 %
+(docs/solver-check.md). At this size the pore-free loading layers are not the reason for the
+gap: `--preset paper-open` (pores in the loading layers too, 228 s) gives Cmax = 0.825 ± 0.006,
+m = 2.387 ± 0.024 and E/E0 = 0.514 at C = 0.2. The remaining candidates are the
+relative-rotation stiffness, whose coefficient the paper does not give (above), and the
+surface rule at pore walls. Paper preset, Fig. 10 (strength,
+explicit dynamics to fracture): estimated 35–45 h on two cores, not run to the end; it resumes
+after an interruption without redoing finished runs.
 ";
 
 fn porosity(spec: &porosity_figure::FigureSpec, a: ReproArgs) -> Result<()> {

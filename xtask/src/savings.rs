@@ -61,11 +61,11 @@ const SAVINGS: &[Saving] = &[
         same: "e_eff_pa",
     },
     Saving {
-        name: "strength run stops 1 % strain past the peak (C = 0.3) instead of at 5 % strain",
-        with: &["sample.porosity=0.3", "loading.max_strain=0.05"],
+        name: "strength run stops 1 % strain past the peak (C = 0.1) instead of at 6 % strain",
+        with: &["sample.porosity=0.1", "loading.max_strain=0.06"],
         without: &[
-            "sample.porosity=0.3",
-            "loading.max_strain=0.05",
+            "sample.porosity=0.1",
+            "loading.max_strain=0.06",
             "loading.stop_drop_fraction=0",
             "loading.stop_strain_past_peak=inf",
         ],

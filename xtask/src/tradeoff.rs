@@ -266,10 +266,15 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         .collect();
     let complete = |id: &str| by_id.get(id).filter(|v| v["complete"] == true);
     let field = |id: &str, key: &str| complete(id).and_then(|v| v[key].as_f64());
-    let incomplete: Vec<&String> = by_id
+    // failed runs with their errors (an unstable setting fails the same way on every rerun)
+    let incomplete: Vec<String> = by_id
         .iter()
         .filter(|(_, v)| v["complete"] != true)
-        .map(|(k, _)| k)
+        .map(|(k, v)| {
+            let error = v["error"].as_str().unwrap_or("no result");
+            let short: String = error.chars().take(110).collect();
+            format!("`{k}`: {short}…")
+        })
         .collect();
 
     let mut csv = String::from(
@@ -382,8 +387,12 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     if !incomplete.is_empty() {
         writeln!(
             md,
-            "**Incomplete runs** (rerun the command to retry them): {incomplete:?}\n"
+            "**Runs that did not complete** (no error, or one interrupted: rerun the command to retry; a stopped run fails the same way again):\n"
         )?;
+        for line in &incomplete {
+            writeln!(md, "- {line}")?;
+        }
+        md.push('\n');
     }
     writeln!(
         md,
@@ -433,7 +442,18 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             std::fs::copy(out.join(name), img.join(name))?;
         }
         let extremes = std::fs::read_to_string(root.join("docs/stability-extremes.md"))
-            .map(|t| t.replacen("# ", "## ", 1).replace("\n# ", "\n## "))
+            // one heading level down: it becomes a section of this page
+            .map(|t| {
+                t.lines()
+                    .map(|l| {
+                        if l.starts_with('#') {
+                            format!("#{l}\n")
+                        } else {
+                            format!("{l}\n")
+                        }
+                    })
+                    .collect::<String>()
+            })
             .unwrap_or_else(|_| {
                 "## Stability at the extremes\n\n(docs/stability-extremes.md is missing)\n".into()
             });
@@ -471,16 +491,20 @@ fn table_md(rows: &[Row]) -> String {
                 "(compared with)".into()
             }
         };
+        let wall = if r.wall_s.is_finite() {
+            format!("{:.1}", r.wall_s)
+        } else {
+            "failed (see data.csv and runs/)".into()
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {:.1} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {wall} | {} |",
             r.knob,
             r.label,
             compared(r.e_err_max),
             compared(r.e_err_mean),
             compared(r.s_err_max),
             compared(r.s_err_mean),
-            r.wall_s,
             if r.automaton_steps > 0.0 {
                 format!("{:.3e}", r.automaton_steps)
             } else {
@@ -635,6 +659,17 @@ same sample (the slowest, most careful settings), the cost is wall time on one c
 bounds the reference's own error. Base size is compared with the largest base instead (another
 size is another sample), and the number-of-seeds table gives the statistical error of a
 porosity point, which usually dominates everything else.
+
+The static solver's row compares a different quantity: it returns the small-strain (tangent)
+modulus, while the explicit runs of this study are loaded to fracture and fit E_eff over
+0.4–0.9 of the strain at the first break, which for C = 0.5 lies at 1–2.4 % strain, where the
+porous network has already softened. On the C = 0.5 sample of the quick preset (`mca run
+--set sample.base=8 --set sample.height=12 --set sample.porosity=0.5 --set
+material.strength_pa=inf --set loading.max_strain=S`), the explicit E_eff is 3.56 / 3.32 /
+3.14 GPa for S = 0.4 / 1 / 2.5 %, against 3.46 GPa from `mca modulus` on the same sample; at
+small strain the two paths agree within 0.3 % (`cargo xtask solver-check`,
+[docs/solver-check.md](solver-check.md)). So at high porosity E_eff needs its strain
+window stated, and the static path is the unambiguous small-strain value.
 
 The engine is undamped by design (mca-model.md §8): there is no damping knob to study. Pores
 disconnected from the loading path are removed before the run (`sample.remove_fragments`, on by
