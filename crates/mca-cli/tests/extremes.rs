@@ -3,20 +3,14 @@
 //! allowed range and why, before anything is written; a run that blows up exits with code 1,
 //! says why, and its summary carries no moduli.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn mca(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mca"))
-        .args(args)
-        .output()
-        .expect("run mca")
-}
+use std::path::PathBuf;
+
+use common::mca;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("mca-extremes-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    common::temp_dir("extremes", name)
 }
 
 /// A solid base-5 brick (270 automata), elastic, to 0.2 % strain.

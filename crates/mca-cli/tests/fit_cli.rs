@@ -4,9 +4,13 @@
 //! issue reproduced through `--expr`, the change-point mode, and the bad-input contract
 //! (one line on stderr naming the problem, exit code 2). Must not know: solver internals.
 
+mod common;
+
 use serde_json::Value;
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
+
+use common::mca;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 static COUNTER: AtomicUsize = AtomicUsize::new(0);
@@ -19,13 +23,6 @@ fn write_csv(content: &str) -> PathBuf {
     let path = dir.join("data.csv");
     std::fs::write(&path, content).unwrap();
     path
-}
-
-fn mca(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mca"))
-        .args(args)
-        .output()
-        .expect("run mca")
 }
 
 fn json_of(out: &Output) -> Value {

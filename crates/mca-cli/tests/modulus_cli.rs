@@ -1,20 +1,15 @@
 //! End-to-end tests of the static path: `mca modulus` and `run.solver = "static"` (the files,
 //! the summary's fields, agreement with the explicit path, the bad-input contract).
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn mca(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mca"))
-        .args(args)
-        .output()
-        .expect("run mca")
-}
+use std::path::PathBuf;
+use std::process::Output;
+
+use common::mca;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("mca-modulus-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    common::temp_dir("modulus-cli", name)
 }
 
 /// A small solid elastic brick: 5 × 5 × 7.5 d fcc, loaded (explicit path) to 0.3 % strain.

@@ -1,20 +1,14 @@
 //! End-to-end tests of `mca run`: the files of a run, the summary's fields, VTK output, and
 //! the bad-input contract (exit 2, one-line error naming the key, nothing written).
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn mca(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mca"))
-        .args(args)
-        .output()
-        .expect("run mca")
-}
+use std::path::PathBuf;
+
+use common::mca;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("mca-run-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+    common::temp_dir("run-cli", name)
 }
 
 /// A tiny elastic scene: 3 × 3 × 4 d fcc brick to 0.3 % strain.

@@ -1,14 +1,11 @@
 //! End-to-end tests of `mca sample`: output, overrides and the bad-input contract
 //! (one-line error naming the key, exit code 2, nothing on stdout).
 
-use std::process::{Command, Output};
+mod common;
 
-fn mca(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mca"))
-        .args(args)
-        .output()
-        .expect("run mca")
-}
+use std::process::Output;
+
+use common::mca;
 
 fn json(out: &Output) -> serde_json::Value {
     assert!(

@@ -88,15 +88,7 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
     .map_err(|e| input_error(e.to_string()))?;
 
     // validated: from here on, files are written
-    let out = args.out.clone();
-    std::fs::create_dir_all(&out).map_err(|e| {
-        input_error(format!(
-            "--out {}: cannot create directory: {e}",
-            out.display()
-        ))
-    })?;
-    write_atomic(&out.join("scene.toml"), scene_text(&scene).as_bytes())
-        .with_context(|| format!("writing {}", out.join("scene.toml").display()))?;
+    let out = prepare_out(&args.out, &scene)?;
 
     let cancel = Arc::new(AtomicBool::new(false));
     {
@@ -151,15 +143,7 @@ fn execute_static(
         .validate()
         .and_then(|()| resolved.engine.validate())
         .map_err(|e| input_error(e.to_string()))?;
-    let out = args.out.clone();
-    std::fs::create_dir_all(&out).map_err(|e| {
-        input_error(format!(
-            "--out {}: cannot create directory: {e}",
-            out.display()
-        ))
-    })?;
-    write_atomic(&out.join("scene.toml"), scene_text(scene).as_bytes())
-        .with_context(|| format!("writing {}", out.join("scene.toml").display()))?;
+    let out = prepare_out(&args.out, scene)?;
     let report = mca_core::solve_modulus(
         sample,
         &resolved.material,
@@ -247,6 +231,20 @@ pub fn static_summary_json(
         "scene": serde_json::to_value(&scene.table).unwrap_or(Value::Null),
         "mca_version": env!("CARGO_PKG_VERSION"),
     })
+}
+
+/// Creates the output directory and writes the resolved `scene.toml` into it (after validation:
+/// bad input writes nothing).
+fn prepare_out(out: &Path, scene: &Scene) -> Result<PathBuf> {
+    std::fs::create_dir_all(out).map_err(|e| {
+        input_error(format!(
+            "--out {}: cannot create directory: {e}",
+            out.display()
+        ))
+    })?;
+    write_atomic(&out.join("scene.toml"), scene_text(scene).as_bytes())
+        .with_context(|| format!("writing {}", out.join("scene.toml").display()))?;
+    Ok(out.to_path_buf())
 }
 
 fn scene_text(scene: &Scene) -> String {
