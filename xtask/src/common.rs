@@ -331,6 +331,17 @@ pub fn run_seconds(results: &[Value]) -> f64 {
     results.iter().filter_map(|r| r["wall_s"].as_f64()).sum()
 }
 
+/// The cost sentence of every report: runs, this call's sweep wall time, the runs' own wall
+/// times (what the results cost when computed, also when taken from disk) and the provenance.
+pub fn cost_line(results: &[Value], sweep_wall_s: f64) -> String {
+    format!(
+        "{} runs; sweep wall time {sweep_wall_s:.0} s (runs already on disk are not redone), sum of the runs' own wall times {:.0} s; {}",
+        results.len(),
+        run_seconds(results),
+        provenance()
+    )
+}
+
 /// Writes a figure's `report.md` and says where.
 pub fn write_report(out: &Path, md: &str) -> Result<()> {
     let path = out.join("report.md");

@@ -105,13 +105,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         "Preset `{preset_name}` (`configs/repro/fig7-{preset_name}.toml`): {}\n",
         preset.description
     )?;
-    writeln!(
-        md,
-        "{} runs; sweep wall time {wall:.0} s (runs already on disk are not redone), sum of the runs' own wall times {:.0} s; {}.\n",
-        results.len(),
-        common::run_seconds(&results),
-        common::provenance()
-    )?;
+    writeln!(md, "{}.\n", common::cost_line(&results, wall))?;
     writeln!(
         md,
         "| C | base (d) | samples | mean E (GPa) | max \\|E_i − E\\|/E (%) | \\|E − E0\\|/E0 (%) |\n| --- | --- | --- | --- | --- | --- |"

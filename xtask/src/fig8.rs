@@ -27,13 +27,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             .to_string_lossy(),
         preset.description
     )?;
-    writeln!(
-        md,
-        "{} runs; sweep wall time {wall:.0} s (runs already on disk are not redone), sum of the runs' own wall times {:.0} s; {}.\n",
-        results.len(),
-        common::run_seconds(&results),
-        common::provenance()
-    )?;
+    writeln!(md, "{}.\n", common::cost_line(&results, wall))?;
     writeln!(
         md,
         "| C | E_eff (GPa) | strength (MPa) | strain at peak (%) | final stress / peak | broken pairs | stop |\n| --- | --- | --- | --- | --- | --- | --- |"

@@ -261,11 +261,9 @@ pub fn run(
     )?;
     writeln!(
         md,
-        "Seeds {:?}; {} runs; sweep wall time {wall:.0} s (runs already on disk are not redone), sum of the runs' own wall times {:.0} s; {}.\n",
+        "Seeds {:?}; {}.\n",
         preset.seeds,
-        results.len(),
-        common::run_seconds(&results),
-        common::provenance()
+        common::cost_line(&results, wall)
     )?;
     let solver_text = if solver == "static" {
         "quasi-static elastic solve (`run.solver = \"static\"`, mca-core `solve_modulus`; `--solver explicit` for the dynamic path)"
