@@ -13,6 +13,7 @@ mod plot;
 mod porosity_figure;
 mod savings;
 mod solver_check;
+mod surface_study;
 mod tradeoff;
 
 use std::fmt::Write as _;
@@ -79,6 +80,16 @@ enum Task {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// The free-surface rules on solid bricks against size, explicit and static, the bulk
+    /// extrapolated from bases 10–20 and the end-layer study (writes docs/surface-rules.md).
+    SurfaceStudy {
+        /// Bases (d) of the size table; docs/surface-rules.md is written for the default only.
+        #[arg(long, value_delimiter = ',')]
+        bases: Option<Vec<f64>>,
+        /// Threads of each run.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
 }
 
 fn main() -> Result<()> {
@@ -107,6 +118,11 @@ fn main() -> Result<()> {
         Task::SolverCheck { repeats, threads } => solver_check::run(
             &common::workspace_root().join("target/repro/solver-check"),
             repeats,
+            threads,
+        ),
+        Task::SurfaceStudy { bases, threads } => surface_study::run(
+            &common::workspace_root().join("target/repro/surface-study"),
+            bases.as_deref().unwrap_or(surface_study::DEFAULT_BASES),
             threads,
         ),
         Task::Tradeoff(a) => {

@@ -163,17 +163,17 @@ impl State {
                 reason: format!("automaton {a} has a non-finite position"),
             });
         }
-        let mut plain = vec![false; n];
+        let mut loaded = vec![false; n];
         let mut group = vec![0u8; n];
         for &a in &sample.bottom {
-            plain[a as usize] = true;
+            loaded[a as usize] = true;
             group[a as usize] = 0;
         }
         for &a in &sample.top {
-            plain[a as usize] = true;
+            loaded[a as usize] = true;
         }
         let (divisor, area_factor) =
-            divisors_and_areas(rule, n, &pl.first, &pl.second, &direction, &plain, packing);
+            divisors_and_areas(rule, n, &pl.first, &pl.second, &direction, &loaded, packing);
         let c_bulk = packing.coordination() as f64 / 3.0;
         let zeros3 = vec![[0.0; 3]; n];
         let automata = Automata {

@@ -8,8 +8,9 @@
 //! normal stiffness symmetric and the undamped dynamics conservative (surface-study.md,
 //! finding 5): pair-dependent mean-stress weights are not offered for that reason.
 //!
-//! Owns: the detection of free cube directions and the four rules. Knows nothing about time
-//! stepping or loading; the loading layers are passed in as a mask and always stay plain.
+//! Owns: the detection of free cube directions and the five rules. Knows nothing about time
+//! stepping or loading; the loaded end layers are passed in as a mask (the default rule treats
+//! their free side as a loaded face, the others leave them plain).
 
 /// Which free-surface rule the engine uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -23,8 +24,14 @@ pub enum SurfaceRule {
     /// The default: pairs lying in a free face carry the load share of the missing bonds
     /// (a_p = 3/2 per free face the pair lies in), and c_i is the divisor of the rule
     /// (c) computed with those areas (4 on a face, 3 on an edge). Exact for the homogeneous
-    /// plane-stress state of a (100) face; see docs/model.md.
+    /// plane-stress state of a (100) face. The loaded end layers are faces too, loaded by a
+    /// normal traction instead of a tangential one: their c_i is Σ a_p n_z² over their pairs
+    /// (2 on a (001) face), which makes their tensor exact in the uniaxial state; see
+    /// docs/model.md.
     FaceArea,
+    /// [`SurfaceRule::FaceArea`] on the lateral faces with plain loaded end layers (c = 4,
+    /// a_p = 1): the default until the end-layer study of docs/model.md, kept for comparison.
+    FaceAreaPlainEnds,
 }
 
 impl SurfaceRule {
@@ -35,6 +42,7 @@ impl SurfaceRule {
             SurfaceRule::Divisor => "divisor",
             SurfaceRule::PyramidVolume => "pyramid-volume",
             SurfaceRule::FaceArea => "face-area",
+            SurfaceRule::FaceAreaPlainEnds => "face-area-plain-ends",
         }
     }
 
@@ -45,6 +53,7 @@ impl SurfaceRule {
             SurfaceRule::Divisor,
             SurfaceRule::PyramidVolume,
             SurfaceRule::FaceArea,
+            SurfaceRule::FaceAreaPlainEnds,
         ]
         .into_iter()
         .find(|r| r.name() == name)
@@ -66,19 +75,35 @@ pub fn face_area_factor(packing: mca_lattice::Packing) -> f64 {
 /// n·e ∈ {0, ±1/√2, ±1}; the margin only absorbs round-off).
 const DIRECTION_TOLERANCE: f64 = 0.1;
 
+/// The axis of the loaded end layers (the uniaxial scene loads along z).
+pub const LOADING_AXIS: usize = 2;
+
+/// Area factor of the pairs lying in a loaded end layer. The loaded length runs between the
+/// end layers' centres, so only the inner half of an end automaton lies inside the sample: half
+/// its volume (c = 2 on a (001) face) and half the cross-section of its in-layer pairs. With
+/// that half the mean-stress gain of an end site, Σ a/(3c) = (4·½ + 4)/6, equals the bulk's 1;
+/// with full areas it is 5/3 and the explicit step goes non-finite within 100 steps at any
+/// time step (measured, docs/model.md). In the uniaxial state these pairs carry no force.
+pub const END_LAYER_IN_PLANE_AREA: f64 = 0.5;
+
 /// Divisors c_i (per automaton) and area factors a_p (per pair) of `rule`.
 ///
-/// `directions[p]` is the initial unit vector from `first[p]` to `second[p]`; `plain[a]` marks
-/// automata that keep c = 4 whatever the rule (the kinematically loaded end layers).
+/// `directions[p]` is the initial unit vector from `first[p]` to `second[p]`; `loaded[a]` marks
+/// the automata of the end layers normal to [`LOADING_AXIS`] (the kinematically loaded ones).
+/// [`SurfaceRule::FaceArea`] gives them the loaded-face divisor; every other rule keeps them
+/// plain (c = 4, their pairs a_p = 1).
 pub fn divisors_and_areas(
     rule: SurfaceRule,
     n_automata: usize,
     first: &[u32],
     second: &[u32],
     directions: &[[f64; 3]],
-    plain: &[bool],
+    loaded: &[bool],
     packing: mca_lattice::Packing,
 ) -> (Vec<f64>, Vec<f64>) {
+    // the rules that leave the loaded layers alone treat them as plain automata
+    let plain_ends = rule != SurfaceRule::FaceArea;
+    let plain = |a: usize| plain_ends && loaded[a];
     let bulk_c = packing.coordination() as f64 / 3.0;
     let mut c = vec![bulk_c; n_automata];
     let mut area = vec![1.0; first.len()];
@@ -92,7 +117,7 @@ pub fn divisors_and_areas(
             count[second[p] as usize] += 1;
         }
         for a in 0..n_automata {
-            if !plain[a] && count[a] > 0 {
+            if !plain(a) && count[a] > 0 {
                 c[a] = count[a] as f64 / 3.0;
             }
         }
@@ -112,14 +137,23 @@ pub fn divisors_and_areas(
             }
         }
     }
-    let free = |a: usize, k: usize| !plain[a] && !has[a][k];
-    if rule == SurfaceRule::FaceArea {
+    // the loaded side of an end layer faces the platen, not a free surface
+    let platen_side = |a: usize, k: usize| !plain_ends && loaded[a] && k / 2 == LOADING_AXIS;
+    let free = |a: usize, k: usize| !plain(a) && !has[a][k] && !platen_side(a, k);
+    if matches!(rule, SurfaceRule::FaceArea | SurfaceRule::FaceAreaPlainEnds) {
         for p in 0..first.len() {
             let (i, j) = (first[p] as usize, second[p] as usize);
             for k in 0..6 {
                 if free(i, k) && free(j, k) && directions[p][k / 2].abs() < DIRECTION_TOLERANCE {
                     area[p] *= face_area_factor(packing);
                 }
+            }
+            let in_end_layer = loaded[i] && loaded[j];
+            if !plain_ends
+                && in_end_layer
+                && directions[p][LOADING_AXIS].abs() < DIRECTION_TOLERANCE
+            {
+                area[p] *= END_LAYER_IN_PLANE_AREA;
             }
         }
     }
@@ -144,6 +178,31 @@ pub fn divisors_and_areas(
         // a degenerate wall site without a load path on its kept axes falls back to plain
         if ci >= 1.0 {
             c[a] = ci;
+        }
+    }
+    if !plain_ends {
+        // A loaded face carries a normal traction σ_zz: every kept pair's force S σ n is along
+        // z, so (1/V) Σ q n ⊗ F has σ_zz = σ_zz (Σ a n_z²)/c and zero tangential components
+        // (Σ a n_x n_z cancels on a face). c = Σ a n_z² (bulk 4, (001) face 2) makes it exact,
+        // and with it the end layers' mean stress, which the normal law of their pairs needs.
+        // The floor Σ a / 3 keeps the mean-stress gain Σ a/(3c) at or below the bulk's 1: an
+        // end site cut by pores (fewer lower bonds) would otherwise feed its mean stress back
+        // into its pairs harder than any bulk automaton does (docs/model.md, end layers).
+        let mut normal_weight = vec![0.0f64; n_automata];
+        let mut area_sum = vec![0.0f64; n_automata];
+        for p in 0..first.len() {
+            let n_z = directions[p][LOADING_AXIS];
+            for a in [first[p] as usize, second[p] as usize] {
+                normal_weight[a] += area[p] * n_z * n_z;
+                area_sum[a] += area[p];
+            }
+        }
+        for a in 0..n_automata {
+            let loaded_face_c = normal_weight[a].max(area_sum[a] / 3.0);
+            // a loaded site almost cut off keeps the lateral value rather than a tiny volume
+            if loaded[a] && loaded_face_c >= 1.0 {
+                c[a] = loaded_face_c;
+            }
         }
     }
     (c, area)

@@ -131,3 +131,100 @@ fn load_across_a_plane_misses_only_the_edges() {
         );
     }
 }
+
+/// The homogenised tensor σ_i = (1/V_i) Σ_p R S_p n ⊗ (σ n) of automaton `a` when every pair
+/// carries the exact traction of `sigma` (the engine's tensor of those pair stresses).
+fn tensor_of_exact_tractions(st: &State, a: usize, sigma: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let mut t = [[0.0; 3]; 3];
+    for p in 0..st.n_pairs() {
+        if st.pairs.first[p] as usize != a && st.pairs.second[p] as usize != a {
+            continue;
+        }
+        let n = st.pairs.direction[p];
+        let sn = [0, 1, 2].map(|r| (0..3).map(|c| sigma[r][c] * n[c]).sum::<f64>());
+        for r in 0..3 {
+            for c in 0..3 {
+                t[r][c] += st.radius * st.pairs.area[p] * n[r] * sn[c];
+            }
+        }
+    }
+    t.map(|row| row.map(|x| x / st.automata.volume[a]))
+}
+
+/// The loaded end layers under the default rule (docs/model.md "End layers"): with exact pair
+/// tractions of a uniaxial σ_zz, an end-face automaton's tensor is σ exactly (c = Σ a n_z² = 2),
+/// so its mean stress is the bulk's; with plain ends (c = 4) it is σ_zz / 2. Round-off bound 1e-12.
+#[test]
+fn end_layer_tensor_is_exact_under_the_loading_traction() {
+    let sample = fcc(6.0, 8.0, 0.0, 1);
+    let e = sample.extent;
+    let sigma_zz = 1e8;
+    let sigma = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, sigma_zz]];
+    for (rule, zz_ratio) in [
+        (SurfaceRule::FaceArea, 1.0),
+        (SurfaceRule::FaceAreaPlainEnds, 0.5),
+    ] {
+        let sim = Simulation::new(
+            &sample,
+            &zro2_elastic(),
+            &EngineParams {
+                surface_rule: rule,
+                ..EngineParams::default()
+            },
+        )
+        .unwrap();
+        let st = sim.state();
+        let mut checked = 0;
+        for &a in sample.top.iter().chain(sample.bottom.iter()) {
+            let a = a as usize;
+            let l = sample.lattice[a];
+            if l[0] == 0 || l[0] == e[0] - 1 || l[1] == 0 || l[1] == e[1] - 1 {
+                continue; // a lateral edge of the end face: its shear components are not exact
+            }
+            let t = tensor_of_exact_tractions(st, a, sigma);
+            assert!(
+                (t[2][2] / sigma_zz - zz_ratio).abs() < 1e-12,
+                "{rule:?}: end automaton {a}: σzz/σ = {}",
+                t[2][2] / sigma_zz
+            );
+            for (r, c) in [(0, 0), (1, 1), (0, 1), (0, 2), (1, 2)] {
+                assert!(t[r][c].abs() < 1e-12 * sigma_zz, "{rule:?}: {a} σ{r}{c}");
+            }
+            checked += 1;
+        }
+        assert!(checked >= 2 * 9, "{checked}");
+    }
+}
+
+/// The mean-stress gain Γ_i = Σ_p R S_p / (3 V_i) (how strongly an automaton's mean stress feeds
+/// back into its own pairs; 1 in the bulk) stays at or below the bulk's for every loaded
+/// automaton, porous or not: above it the explicit step went non-finite within 100 steps.
+#[test]
+fn end_layer_mean_stress_gain_never_exceeds_the_bulk() {
+    for (porosity, seed) in [(0.0, 1), (0.2, 3), (0.4, 5)] {
+        let sample = fcc(6.0, 8.0, porosity, seed);
+        let sim = Simulation::new(&sample, &zro2_elastic(), &EngineParams::default()).unwrap();
+        let st = sim.state();
+        let mut gain = vec![0.0; st.n_automata()];
+        for p in 0..st.n_pairs() {
+            let w = st.radius * st.pairs.area[p];
+            gain[st.pairs.first[p] as usize] += w;
+            gain[st.pairs.second[p] as usize] += w;
+        }
+        for &a in sample.top.iter().chain(sample.bottom.iter()) {
+            let g = gain[a as usize] / (3.0 * st.automata.volume[a as usize]);
+            assert!(g <= 1.0 + 1e-12, "C {porosity}: automaton {a}: gain {g}");
+        }
+        // and a bulk automaton has exactly 1 (the normalisation the formula assumes)
+        let bulk = (0..st.n_automata())
+            .find(|&a| {
+                let l = sample.lattice[a];
+                (0..3).all(|k| l[k] >= 2 && l[k] + 2 < sample.extent[k])
+            })
+            .unwrap();
+        if porosity == 0.0 {
+            let g = gain[bulk] / (3.0 * st.automata.volume[bulk]);
+            assert!((g - 1.0).abs() < 1e-12, "bulk gain {g}");
+        }
+    }
+}
