@@ -81,9 +81,10 @@ pub const LOADING_AXIS: usize = 2;
 /// Area factor of the pairs lying in a loaded end layer. The loaded length runs between the
 /// end layers' centres, so only the inner half of an end automaton lies inside the sample: half
 /// its volume (c = 2 on a (001) face) and half the cross-section of its in-layer pairs. With
-/// that half the mean-stress gain of an end site, Σ a/(3c) = (4·½ + 4)/6, equals the bulk's 1;
-/// with full areas it is 5/3 and the explicit step goes non-finite within 100 steps at any
-/// time step (measured, docs/model.md). In the uniaxial state these pairs carry no force.
+/// that half the mean-stress gain of an end site, Γ = Σ a/(3c) = (4·½ + 4)/6, equals the bulk's
+/// 1; with full areas it is 5/3, the two-pass predictor's 1 − D Γ turns negative at ν = 0.3, and
+/// the explicit step goes non-finite within 100 steps at any time step (measured,
+/// docs/model.md). In the uniaxial state these pairs carry no force.
 pub const END_LAYER_IN_PLANE_AREA: f64 = 0.5;
 
 /// Divisors c_i (per automaton) and area factors a_p (per pair) of `rule`.
