@@ -183,35 +183,37 @@ fn reproduce_all(a: &ReproArgs) -> Result<()> {
 const RESULTS_PREFACE: &str = "
 The quick presets use small bricks (6–14 µm) and few seeds so that each figure takes minutes on
 two cores; the paper used 20–40 µm and five seeds (`--preset paper`, hours). Two measured effects
-make the quick modulus fall faster with porosity than the paper's Eq. 15 (E/E0 at C = 0.2 from
-the elastic runs `mca run --set fracture.criterion=none --set material.strength_pa=inf --set
-loading.max_strain=0.004 --set sample.porosity=0.2 ...`, each divided by the solid brick of its
-size):
+make the quick modulus fall faster with porosity than the paper's Eq. 15 (E/E0 at C = 0.2, seed 1,
+from `mca modulus configs/solid-10um.toml --set sample.porosity=0.2 --set sample.base=B --set
+sample.height=1.5B`, each divided by the solid brick of its size):
 
 | brick | E/E0 at C = 0.2 |
 | --- | --- |
-| base 10, loading layers pore-free (the default) | 0.477 |
-| base 10, `--set sample.keep_loading_layers=false` | 0.505 |
-| base 20, loading layers pore-free | 0.505 |
+| base 10, loading layers pore-free (the default) | 0.473 |
+| base 10, `--set sample.keep_loading_layers=false` | 0.504 |
+| base 20, loading layers pore-free | 0.502 |
 | paper, Eq. 15 | 0.539 |
 
 Pore-free loading layers raise the porosity of the interior (by 21/19 at height 15), and small
 bricks are softer; both shrink as the brick grows. The relative-rotation stiffness, whose
 coefficient the paper's Eq. 14 does not give, also matters: `engine.rotation_stiffness_factor`
-0 / 1 / 3 gives Eq. 15 Cmax = 0.613 / 0.752 / 0.769 and m = 2.14 / 2.35 / 2.26 on the Fig. 9
-quick preset.
+0 / 1 / 3 gave Eq. 15 Cmax = 0.613 / 0.752 / 0.769 and m = 2.14 / 2.35 / 2.26 on the Fig. 9
+quick preset (measured with the earlier plain end layers, `face-area-plain-ends`).
 
 Paper preset, Fig. 9 (moduli, static solver), run to the end: `cargo xtask reproduce-fig9
---preset paper` (68 runs at bases 20/30/40, up to 138 083 automata, 5 seeds) took 273 s on two
-cores and gives Eq. 15 Cmax = 0.811 ± 0.007 (paper 0.7213, ratio 1.124) and m = 2.388 ± 0.031
-(1.9026, ratio 1.255), the exponential m = 3.32 ± 0.04 (3.0872, 1.075) and Eq. 16 EP / Cmax / m
-= 0.940 / 0.747 / 2.02 (0.9472 / 0.6761 / 1.6292); E/E0 = 0.507 at C = 0.2 against the paper's
-Eq. 15 value 0.539, and 0.100 at C = 0.5 against 0.106. The same sweep with the explicit
+--preset paper` (68 runs at bases 20/30/40, up to 138 083 automata, 5 seeds) took 243 s on two
+cores and gives Eq. 15 Cmax = 0.813 ± 0.007 (paper 0.7213, ratio 1.127) and m = 2.403 ± 0.032
+(1.9026, ratio 1.263), the exponential m = 3.33 ± 0.04 (3.0872, 1.079) and Eq. 16 EP / Cmax / m
+= 0.939 / 0.747 / 2.02 (0.9472 / 0.6761 / 1.6292); E/E0 = 0.506 at C = 0.2 against the paper's
+Eq. 15 value 0.539, and 0.100 at C = 0.5 against 0.106. The end layers as loaded faces (the
+surface rule since the end-layer study of docs/model.md) moved these by less than 1 % (before:
+Cmax 0.811, m 2.388): the porous moduli are divided by the solid brick of the same size, whose
+end effect cancels. The same sweep with the explicit
 elastic loading was estimated at 4–5 h (an elastic base-20 brick, 0.4 % strain: 90 s on one
 loaded core; work grows as base⁴); the static and explicit moduli agree within 0.3 %
 (docs/solver-check.md). At this size the pore-free loading layers are not the reason for the
-gap: `--preset paper-open` (pores in the loading layers too, 228 s) gives Cmax = 0.825 ± 0.006,
-m = 2.387 ± 0.024 and E/E0 = 0.514 at C = 0.2. The remaining candidates are the
+gap: `--preset paper-open` (pores in the loading layers too, 228 s, with the earlier plain end
+layers) gave Cmax = 0.825 ± 0.006, m = 2.387 ± 0.024 and E/E0 = 0.514 at C = 0.2. The remaining candidates are the
 relative-rotation stiffness, whose coefficient the paper does not give (above), and the
 surface rule at pore walls. Paper preset, Fig. 10 (strength,
 explicit dynamics to fracture): estimated 35–45 h on two cores, not run to the end; it resumes
