@@ -26,8 +26,9 @@ pub enum SurfaceRule {
     /// (c) computed with those areas (4 on a face, 3 on an edge). Exact for the homogeneous
     /// plane-stress state of a (100) face. The loaded end layers are faces too, loaded by a
     /// normal traction instead of a tangential one: their c_i is Σ a_p n_z² over their pairs
-    /// (2 on a (001) face), which makes their tensor exact in the uniaxial state; see
-    /// docs/model.md.
+    /// (2 on a (001) face), which makes their tensor exact in the uniaxial state. Every c_i is
+    /// floored at Σ a_p / 3, which keeps the mean-stress gain at or below the bulk's (pore
+    /// walls); see docs/model.md.
     FaceArea,
     /// [`SurfaceRule::FaceArea`] on the lateral faces with plain loaded end layers (c = 4,
     /// a_p = 1): the default until the end-layer study of docs/model.md, kept for comparison.
@@ -181,28 +182,37 @@ pub fn divisors_and_areas(
             c[a] = ci;
         }
     }
+    // per automaton: Σ a (the mean-stress gain's numerator) and Σ a n_z² (the loaded-face divisor)
+    let mut area_sum = vec![0.0f64; n_automata];
+    let mut normal_weight = vec![0.0f64; n_automata];
+    for p in 0..first.len() {
+        let n_z = directions[p][LOADING_AXIS];
+        for a in [first[p] as usize, second[p] as usize] {
+            normal_weight[a] += area[p] * n_z * n_z;
+            area_sum[a] += area[p];
+        }
+    }
     if !plain_ends {
         // A loaded face carries a normal traction σ_zz: every kept pair's force S σ n is along
         // z, so (1/V) Σ q n ⊗ F has σ_zz = σ_zz (Σ a n_z²)/c and zero tangential components
         // (Σ a n_x n_z cancels on a face). c = Σ a n_z² (bulk 4, (001) face 2) makes it exact,
         // and with it the end layers' mean stress, which the normal law of their pairs needs.
-        // The floor Σ a / 3 keeps the mean-stress gain Σ a/(3c) at or below the bulk's 1: an
-        // end site cut by pores (fewer lower bonds) would otherwise feed its mean stress back
-        // into its pairs harder than any bulk automaton does (docs/model.md, end layers).
-        let mut normal_weight = vec![0.0f64; n_automata];
-        let mut area_sum = vec![0.0f64; n_automata];
-        for p in 0..first.len() {
-            let n_z = directions[p][LOADING_AXIS];
-            for a in [first[p] as usize, second[p] as usize] {
-                normal_weight[a] += area[p] * n_z * n_z;
-                area_sum[a] += area[p];
+        for a in 0..n_automata {
+            // a loaded site almost cut off keeps the lateral value rather than a tiny volume
+            if loaded[a] && normal_weight[a] >= 1.0 {
+                c[a] = normal_weight[a];
             }
         }
+    }
+    if rule == SurfaceRule::FaceArea {
+        // The floor Σ a / 3 keeps every automaton's mean-stress gain Γ = Σ a/(3c) at or below
+        // the bulk's 1, so that the two-pass predictor's 1 − D Γ stays positive for every
+        // ν < 0.5. Solid bricks never reach it; some pore-wall sites do (Γ up to 4/3 at C = 0.5,
+        // where the explicit step ran away within 130 steps at ν = 0.45) and so do end sites cut
+        // by pores (docs/model.md "Free surfaces").
         for a in 0..n_automata {
-            let loaded_face_c = normal_weight[a].max(area_sum[a] / 3.0);
-            // a loaded site almost cut off keeps the lateral value rather than a tiny volume
-            if loaded[a] && loaded_face_c >= 1.0 {
-                c[a] = loaded_face_c;
+            if !plain(a) && area_sum[a] > 0.0 {
+                c[a] = c[a].max(area_sum[a] / 3.0);
             }
         }
     }

@@ -384,6 +384,24 @@ fn fast_loading_is_refused_above_the_measured_limit() {
     assert!((a.strength_pa / b.strength_pa - 1.0).abs() < 0.05);
 }
 
+/// A porous brick near the incompressible end (C = 0.5, base 10, seed 1, 1020 automata,
+/// ν = 0.45 and 0.49): before every automaton's mean-stress gain was kept at or below the bulk's,
+/// pore-wall sites with gain 4/3 made the two-pass predictor's 1 − D Γ negative and the run was
+/// stopped by the energy detector within 130 steps (measured: steps 66 and 110). Now it completes
+/// and lands within 3 % of the static equilibrium, the bound of the ν = 0.49 row above (measured
+/// +0.05 % at 0.45 and −1.2 % at 0.49).
+#[test]
+fn porous_near_incompressible_runs_are_stable() {
+    let sample = brick(10.0, 15.0, 0.5, 1).unwrap();
+    for nu in [0.45, 0.49] {
+        let m = material(nu);
+        let (e_explicit, _, e_static, _) =
+            explicit_and_static(&sample, &m, &engine(Predictor::TwoPass));
+        eprintln!("C 0.5 ν {nu}: explicit E/E0 {e_explicit:.5}, static {e_static:.5}");
+        assert!((e_explicit / e_static - 1.0).abs() < 0.03, "ν {nu}");
+    }
+}
+
 /// Porosity 0.6, near the loss of connectivity (base 8, seed 2, 406 automata): at the default
 /// 0.5 m/s the soft network is not loaded quasi-statically (E_eff 24 % above the static
 /// equilibrium), which the summary's `max_kinetic_ratio` flags (1.9 > 0.05); at 0.02 m/s the

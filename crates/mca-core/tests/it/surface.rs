@@ -197,12 +197,19 @@ fn end_layer_tensor_is_exact_under_the_loading_traction() {
 }
 
 /// The mean-stress gain Γ_i = Σ_p R S_p / (3 V_i) (how strongly an automaton's mean stress feeds
-/// back into its own pairs; 1 in the bulk) stays at or below the bulk's for every loaded
-/// automaton, porous or not: above it the explicit step went non-finite within 100 steps.
+/// back into its own pairs; 1 in the bulk) stays at or below the bulk's for every automaton,
+/// porous or not: the two-pass predictor divides by 1 − D Γ. Above it an end layer went
+/// non-finite within 100 steps, and pore-wall sites with Γ up to 4/3 (C = 0.5, base 10, seed 1:
+/// 18 of 1020 automata above 1) ran away at ν = 0.45.
 #[test]
-fn end_layer_mean_stress_gain_never_exceeds_the_bulk() {
-    for (porosity, seed) in [(0.0, 1), (0.2, 3), (0.4, 5)] {
-        let sample = fcc(6.0, 8.0, porosity, seed);
+fn mean_stress_gain_never_exceeds_the_bulk() {
+    for (base, height, porosity, seed) in [
+        (6.0, 8.0, 0.0, 1),
+        (6.0, 8.0, 0.2, 3),
+        (6.0, 8.0, 0.4, 5),
+        (10.0, 15.0, 0.5, 1),
+    ] {
+        let sample = fcc(base, height, porosity, seed);
         let sim = Simulation::new(&sample, &zro2_elastic(), &EngineParams::default()).unwrap();
         let st = sim.state();
         let mut gain = vec![0.0; st.n_automata()];
@@ -211,18 +218,18 @@ fn end_layer_mean_stress_gain_never_exceeds_the_bulk() {
             gain[st.pairs.first[p] as usize] += w;
             gain[st.pairs.second[p] as usize] += w;
         }
-        for &a in sample.top.iter().chain(sample.bottom.iter()) {
-            let g = gain[a as usize] / (3.0 * st.automata.volume[a as usize]);
+        for (a, g) in gain.iter().enumerate() {
+            let g = g / (3.0 * st.automata.volume[a]);
             assert!(g <= 1.0 + 1e-12, "C {porosity}: automaton {a}: gain {g}");
         }
         // and a bulk automaton has exactly 1 (the normalisation the formula assumes)
-        let bulk = (0..st.n_automata())
-            .find(|&a| {
-                let l = sample.lattice[a];
-                (0..3).all(|k| l[k] >= 2 && l[k] + 2 < sample.extent[k])
-            })
-            .unwrap();
         if porosity == 0.0 {
+            let bulk = (0..st.n_automata())
+                .find(|&a| {
+                    let l = sample.lattice[a];
+                    (0..3).all(|k| l[k] >= 2 && l[k] + 2 < sample.extent[k])
+                })
+                .unwrap();
             let g = gain[bulk] / (3.0 * st.automata.volume[bulk]);
             assert!((g - 1.0).abs() < 1e-12, "bulk gain {g}");
         }
