@@ -201,14 +201,14 @@ coefficient the paper's Eq. 14 does not give, also matters: `engine.rotation_sti
 quick preset (measured with the earlier plain end layers, `face-area-plain-ends`).
 
 Paper preset, Fig. 9 (moduli, static solver), run to the end: `cargo xtask reproduce-fig9
---preset paper` (68 runs at bases 20/30/40, up to 138 083 automata, 5 seeds) took 243 s on two
-cores and gives Eq. 15 Cmax = 0.813 ± 0.007 (paper 0.7213, ratio 1.127) and m = 2.403 ± 0.032
+--preset paper` (68 runs at bases 20/30/40, up to 138 083 automata, 5 seeds) took 216 s on two
+cores and gives Eq. 15 Cmax = 0.813 ± 0.007 (paper 0.7213, ratio 1.127) and m = 2.402 ± 0.032
 (1.9026, ratio 1.263), the exponential m = 3.33 ± 0.04 (3.0872, 1.079) and Eq. 16 EP / Cmax / m
-= 0.939 / 0.747 / 2.02 (0.9472 / 0.6761 / 1.6292); E/E0 = 0.506 at C = 0.2 against the paper's
-Eq. 15 value 0.539, and 0.100 at C = 0.5 against 0.106. The end layers as loaded faces (the
-surface rule since the end-layer study of docs/model.md) moved these by less than 1 % (before:
-Cmax 0.811, m 2.388): the porous moduli are divided by the solid brick of the same size, whose
-end effect cancels. The same sweep with the explicit
+= 0.939 / 0.747 / 2.03 (0.9472 / 0.6761 / 1.6292); E/E0 = 0.506 at C = 0.2 against the paper's
+Eq. 15 value 0.539, and 0.100 at C = 0.5 against 0.106. The end layers as loaded faces and the
+mean-stress gain floor at pore walls (the surface rule since the end-layer study of
+docs/model.md) moved these by less than 1 % (before: Cmax 0.811, m 2.388): the porous moduli are
+divided by the solid brick of the same size, whose end effect cancels. The same sweep with the explicit
 elastic loading was estimated at 4–5 h (an elastic base-20 brick, 0.4 % strain: 90 s on one
 loaded core; work grows as base⁴); the static and explicit moduli agree within 0.3 %
 (docs/solver-check.md). At this size the pore-free loading layers are not the reason for the

@@ -326,7 +326,7 @@ fn very_slow_loading_matches_the_default_rate() {
 /// (at 50 m/s E_eff was 2 % low and the strength 7 % high); a max_strain reached inside the
 /// velocity ramp is refused too. On the porous base-5 brick, 5 m/s is indistinguishable from
 /// 0.5 m/s (E_eff +0.01 %, measured) and 10 m/s within the trade-off study's quick-look bound
-/// of 0.5 % (measured −0.22 %; −0.10 % with the plain end layers of `face-area-plain-ends`).
+/// of 0.5 % (measured −0.20 %; −0.10 % with the plain end layers of `face-area-plain-ends`).
 #[test]
 fn fast_loading_is_refused_above_the_measured_limit() {
     let sample = solid5();
