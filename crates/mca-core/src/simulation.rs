@@ -107,10 +107,12 @@ pub fn min_explicit_poisson_ratio(predictor: Predictor) -> f64 {
 }
 
 /// The largest Poisson's ratio the explicit engine accepts (every predictor). Stable up to
-/// ν → 0.5, but as D → 1 the predictor passes leave the mean-stress fixed point unconverged and
-/// E_eff comes out high against the static equilibrium of the same base-5 brick: +1.1 % at
-/// ν = 0.45, +2.6 % at 0.49, +4.3 % at 0.499 (two-pass; four-pass and v = 0.1 m/s still +1.5 %
-/// at 0.49). The limit keeps the bias within 3 %, the paper's criterion for the solid brick.
+/// ν → 0.5, but E_eff comes out high against the static equilibrium of the same base-5 brick as
+/// ν → 0.5. With the plain end layers of the earlier rule: +1.1 % at ν = 0.45, +2.6 % at 0.49,
+/// +4.3 % at 0.499, which set this limit (the bias within 3 %, the paper's criterion for the
+/// solid brick). With the loaded-face end layers of the default rule: −0.1 % at 0.45, +0.4 % at
+/// 0.49, +0.9 % at 0.495, +1.6 % at 0.499, the same with four-pass (so not the predictor's
+/// convergence). Raising the limit waits on runs to fracture at ν > 0.49, not yet measured.
 pub const MAX_EXPLICIT_POISSON_RATIO: f64 = 0.49;
 
 /// Refuses a material the explicit engine is not stable or accurate for with `predictor` (the
