@@ -125,6 +125,48 @@ fn extrapolate(rows: &[(f64, Moduli)]) -> Option<Moduli> {
     })
 }
 
+/// Writes one size table: the base, the `leading` columns (`lead(k)` gives their cells for base
+/// k), one column per rule, and the straight-line bulk row. Returns the bulk of the default rule
+/// (the last column) when the extrapolation bases were all run.
+fn size_table(
+    md: &mut String,
+    leading: &[&str],
+    lead: impl Fn(usize) -> Vec<String>,
+    columns: &[&SizeRows],
+    bases: &[f64],
+    label: &str,
+) -> Result<Option<Moduli>> {
+    md.push_str("| base (d) |");
+    for name in leading.iter().chain(RULES) {
+        write!(md, " {name} |")?;
+    }
+    md.push_str("\n| --- |");
+    md.push_str(&" --- |".repeat(leading.len() + RULES.len()));
+    md.push('\n');
+    for (k, &base) in bases.iter().enumerate() {
+        write!(md, "| {base} |")?;
+        for cell in lead(k) {
+            write!(md, " {cell} |")?;
+        }
+        for rows in columns {
+            write!(md, " {:.4} / {:.4} |", rows[k].1.e_rel, rows[k].1.nu)?;
+        }
+        md.push('\n');
+    }
+    write!(md, "| bulk, linear in 1/width (10–20), {label} |")?;
+    md.push_str(&" — |".repeat(leading.len()));
+    let mut default_bulk = None;
+    for rows in columns {
+        default_bulk = extrapolate(rows);
+        match default_bulk {
+            Some(b) => write!(md, " {:.4} / {:.4} |", b.e_rel, b.nu)?,
+            None => md.push_str(" — |"),
+        }
+    }
+    md.push('\n');
+    Ok(default_bulk)
+}
+
 pub fn run(out: &Path, bases: &[f64], threads: usize) -> Result<()> {
     std::fs::create_dir_all(out)?;
     let root = common::workspace_root();
@@ -157,63 +199,31 @@ pub fn run(out: &Path, bases: &[f64], threads: usize) -> Result<()> {
         "`cargo xtask surface-study --threads {threads}`; {}. Solid ZrO2 fcc bricks (E0 = 80 GPa, ν = 0.3, d = 1 µm), height 1.5 × base, free lateral faces, frictionless loaded end layers. Explicit: loaded at 0.5 m/s to 0.2 % strain (ramp 10 h/c_p, dt 0.5 R/c_p, E_eff fitted after the ramp); static: `mca modulus` (strain 1e-4). Each cell is E_eff/E0 / ν_eff. The rules are described in docs/model.md \"Free surfaces\"; the reference code's column is LIGGGHTS-MCA on the same bricks (issue 3, mca-model.md).\n",
         common::provenance()
     )?;
-    // the size table
-    md.push_str("## Explicit dynamics\n\n| base (d) | automata | LIGGGHTS-MCA |");
-    for rule in RULES {
-        write!(md, " {rule} |")?;
-    }
-    md.push_str("\n| --- | --- | --- |");
-    md.push_str(&" --- |".repeat(RULES.len()));
-    md.push('\n');
-    for (k, &base) in bases.iter().enumerate() {
-        let reference = REFERENCE_CODE
+    let explicit_rows: Vec<&SizeRows> = table.iter().map(|t| &t.1).collect();
+    let static_rows: Vec<&SizeRows> = table.iter().map(|t| &t.2).collect();
+    md.push_str("## Explicit dynamics\n\n");
+    let reference = |k: usize| {
+        let cell = REFERENCE_CODE
             .iter()
-            .find(|r| r.0 == base)
+            .find(|r| r.0 == bases[k])
             .map_or("—".to_string(), |r| format!("{:.3} / {:.3}", r.1, r.2));
-        write!(md, "| {base} | {} | {reference} |", automata[k])?;
-        for (_, ex, _) in &table {
-            write!(md, " {:.4} / {:.4} |", ex[k].1.e_rel, ex[k].1.nu)?;
-        }
-        md.push('\n');
-    }
+        vec![automata[k].to_string(), cell]
+    };
     let mut acceptance = Vec::new();
-    for (label, pick) in [("explicit", 1usize), ("static", 2)] {
-        if pick == 2 {
-            md.push_str("\n## Static equilibrium (the same bricks)\n\n| base (d) |");
-            for rule in RULES {
-                write!(md, " {rule} |")?;
-            }
-            md.push_str("\n| --- |");
-            md.push_str(&" --- |".repeat(RULES.len()));
-            md.push('\n');
-            for (k, &base) in bases.iter().enumerate() {
-                write!(md, "| {base} |")?;
-                for (_, _, st) in &table {
-                    write!(md, " {:.4} / {:.4} |", st[k].1.e_rel, st[k].1.nu)?;
-                }
-                md.push('\n');
-            }
-        }
-        write!(md, "| bulk, linear in 1/width (10–20), {label} |")?;
-        if pick == 1 {
-            md.push_str(" — | — |"); // the automata and reference-code columns
-        }
-        for (rule, ex, st) in &table {
-            let rows = if pick == 1 { ex } else { st };
-            match extrapolate(rows) {
-                Some(b) => {
-                    write!(md, " {:.4} / {:.4} |", b.e_rel, b.nu)?;
-                    if rule == "face-area" {
-                        acceptance.push((label, b));
-                    }
-                }
-                None => md.push_str(" — |"),
-            }
-        }
-        md.push('\n');
-    }
+    let bulk = size_table(
+        &mut md,
+        &["automata", "LIGGGHTS-MCA"],
+        reference,
+        &explicit_rows,
+        bases,
+        "explicit",
+    )?;
+    acceptance.extend(bulk.map(|b| ("explicit", b)));
+    md.push_str("\n## Static equilibrium (the same bricks)\n\n");
+    let bulk = size_table(&mut md, &[], |_| Vec::new(), &static_rows, bases, "static")?;
+    acceptance.extend(bulk.map(|b| ("static", b)));
     // the surface effect against the reference code, default rule
-    let default = table.last().expect("rules");
+    let default = table.last().expect("rules"); // face-area
     md.push_str("\n## Acceptance (issue 3), default rule `face-area`\n\n");
     for (label, b) in &acceptance {
         let holds = (b.e_rel - 1.0).abs() <= 0.005 && (b.nu - nu0).abs() <= 0.005;

@@ -159,14 +159,18 @@ pub fn divisors_and_areas(
             }
         }
     }
-    // c_i = (1/|kept|) Σ_kept axes Σ_j a_ij (n_ij·e)², over the axes without a free side
+    // c_i = (1/|kept|) Σ_kept axes Σ_j a_ij (n_ij·e)², over the axes without a free side;
+    // Σ_j a_ij is the numerator of the mean-stress gain (the floor below)
     let mut m = vec![[0.0f64; 3]; n_automata];
+    let mut area_sum = vec![0.0f64; n_automata];
     for p in 0..first.len() {
         for axis in 0..3 {
             let w = area[p] * directions[p][axis] * directions[p][axis];
             m[first[p] as usize][axis] += w;
             m[second[p] as usize][axis] += w;
         }
+        area_sum[first[p] as usize] += area[p];
+        area_sum[second[p] as usize] += area[p];
     }
     for a in 0..n_automata {
         let free_axes: Vec<usize> = (0..3)
@@ -182,25 +186,16 @@ pub fn divisors_and_areas(
             c[a] = ci;
         }
     }
-    // per automaton: Σ a (the mean-stress gain's numerator) and Σ a n_z² (the loaded-face divisor)
-    let mut area_sum = vec![0.0f64; n_automata];
-    let mut normal_weight = vec![0.0f64; n_automata];
-    for p in 0..first.len() {
-        let n_z = directions[p][LOADING_AXIS];
-        for a in [first[p] as usize, second[p] as usize] {
-            normal_weight[a] += area[p] * n_z * n_z;
-            area_sum[a] += area[p];
-        }
-    }
     if !plain_ends {
         // A loaded face carries a normal traction σ_zz: every kept pair's force S σ n is along
         // z, so (1/V) Σ q n ⊗ F has σ_zz = σ_zz (Σ a n_z²)/c and zero tangential components
         // (Σ a n_x n_z cancels on a face). c = Σ a n_z² (bulk 4, (001) face 2) makes it exact,
         // and with it the end layers' mean stress, which the normal law of their pairs needs.
         for a in 0..n_automata {
+            let normal_weight = m[a][LOADING_AXIS];
             // a loaded site almost cut off keeps the lateral value rather than a tiny volume
-            if loaded[a] && normal_weight[a] >= 1.0 {
-                c[a] = normal_weight[a];
+            if loaded[a] && normal_weight >= 1.0 {
+                c[a] = normal_weight;
             }
         }
     }
