@@ -198,7 +198,18 @@ Pore-free loading layers raise the porosity of the interior (by 21/19 at height 
 bricks are softer; both shrink as the brick grows. The relative-rotation stiffness, whose
 coefficient the paper's Eq. 14 does not give, also matters: `engine.rotation_stiffness_factor`
 0 / 1 / 3 gave Eq. 15 Cmax = 0.613 / 0.752 / 0.769 and m = 2.14 / 2.35 / 2.26 on the Fig. 9
-quick preset (measured with the earlier plain end layers, `face-area-plain-ends`).
+quick preset (measured with the earlier plain end layers, `face-area-plain-ends`). With the
+current rule, static solves of base-20 bricks (seeds 1–2, each divided by the solid brick with the
+same factor; `mca modulus configs/solid-10um.toml --set sample.base=20 --set sample.height=30
+--set sample.porosity=C --set sample.seed=S --set engine.rotation_stiffness_factor=F`) give
+E/E0 at C = 0.1 / 0.2 / 0.3 / 0.5 of 0.718 / 0.488 / 0.304 / 0.075 (F = 0.5), 0.727 / 0.502 /
+0.321 / 0.086 (F = 1, the default), 0.736 / 0.516 / 0.337 / 0.097 (F = 2) and 0.743 / 0.528 /
+0.350 / 0.108 (F = 4), against the paper's Eq. 15 0.753 / 0.539 / 0.359 / 0.106: a rotation
+stiffness about four times the reference code's comes within 2.5 % of the paper's curve. The
+surface rule at pore walls does not: plain, divisor, face-area-plain-ends and face-area give
+E/E0 = 0.502–0.506 at C = 0.2 on the same bricks. With F = 0 the static solve of a porous
+base-20 brick stalls (relative residual 3e-3 after 3000 CG iterations: automata held by a single
+bond have a free rotation); the explicit path runs it.
 
 Paper preset, Fig. 9 (moduli, static solver), run to the end: `cargo xtask reproduce-fig9
 --preset paper` (68 runs at bases 20/30/40, up to 138 083 automata, 5 seeds) took 216 s on two
@@ -213,9 +224,9 @@ elastic loading was estimated at 4–5 h (an elastic base-20 brick, 0.4 % strain
 loaded core; work grows as base⁴); the static and explicit moduli agree within 0.3 %
 (docs/solver-check.md). At this size the pore-free loading layers are not the reason for the
 gap: `--preset paper-open` (pores in the loading layers too, 228 s, with the earlier plain end
-layers) gave Cmax = 0.825 ± 0.006, m = 2.387 ± 0.024 and E/E0 = 0.514 at C = 0.2. The remaining candidates are the
-relative-rotation stiffness, whose coefficient the paper does not give (above), and the
-surface rule at pore walls. Paper preset, Fig. 10 (strength,
+layers) gave Cmax = 0.825 ± 0.006, m = 2.387 ± 0.024 and E/E0 = 0.514 at C = 0.2. The remaining candidate is the
+relative-rotation stiffness, whose coefficient the paper does not give (above; the surface rule
+at pore walls was measured not to matter). Paper preset, Fig. 10 (strength,
 explicit dynamics to fracture): estimated 35–45 h on two cores, not run to the end; it resumes
 after an interruption without redoing finished runs.
 ";
