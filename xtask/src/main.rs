@@ -208,8 +208,9 @@ E/E0 at C = 0.1 / 0.2 / 0.3 / 0.5 of 0.718 / 0.488 / 0.304 / 0.075 (F = 0.5), 0.
 stiffness about four times the reference code's comes within 2.5 % of the paper's curve. The
 surface rule at pore walls does not: plain, divisor, face-area-plain-ends and face-area give
 E/E0 = 0.502–0.506 at C = 0.2 on the same bricks. With F = 0 the static solve of a porous
-base-20 brick stalls (relative residual 3e-3 after 3000 CG iterations: automata held by a single
-bond have a free rotation); the explicit path runs it.
+base-20 brick stalls (relative residual 3e-3: automata held by a single bond have a free
+rotation) and is reported as stalled after 2000 iterations without progress; the explicit path
+runs it.
 
 Paper preset, Fig. 9 (moduli, static solver), run to the end: `cargo xtask reproduce-fig9
 --preset paper` (68 runs at bases 20/30/40, up to 138 083 automata, 5 seeds) took 216 s on two

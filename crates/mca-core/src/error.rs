@@ -100,6 +100,23 @@ pub enum CoreError {
         relative_residual: f64,
         tolerance: f64,
     },
+    /// A static solve stopped making progress: its residual did not halve over `window`
+    /// iterations, the signature of a singular operator (more iterations would not help).
+    #[error(
+        "static solve ({method}) stalled: the relative residual {relative_residual:e} did not \
+         halve in the last {window} of {iterations} iterations (static.tolerance = \
+         {tolerance:e}), so the stiffness is singular, e.g. automata held by a single bond \
+         rotate freely with engine.rotation_stiffness_factor = 0; raising \
+         static.max_iterations will not help: use the explicit solver (run.solver = \
+         \"explicit\") or a rotation stiffness above 0"
+    )]
+    Stalled {
+        method: &'static str,
+        iterations: usize,
+        window: usize,
+        relative_residual: f64,
+        tolerance: f64,
+    },
 }
 
 /// Checks `value` is finite and satisfies `ok`, or names the key.

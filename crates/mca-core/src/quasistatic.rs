@@ -119,6 +119,13 @@ const INNER_TOLERANCE_SOLVE: [f64; 2] = [1e-13, 1e-8];
 /// Iteration cap of the inner mean-stress solve.
 const INNER_MAX_ITERATIONS: usize = 20_000;
 
+/// The outer CG gives up as [`CoreError::Stalled`] when its residual has not halved in this many
+/// iterations. Converging solves halve it every few iterations (the slowest measured, block-Jacobi
+/// CG on a 138 k brick, gains 1e7 in 591); a singular operator (free rotations with
+/// rotation_stiffness_factor = 0) plateaus at 1e-2–1e-3 for ever, and the default
+/// max_iterations of 100 000 then took 9 minutes at base 20 to say so.
+const STALL_WINDOW: usize = 2_000;
+
 /// How the static equilibrium is found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum StaticMethod {
@@ -1375,6 +1382,8 @@ fn solve_cg(
     let (mut z, mut p, mut q) = (vec![0.0; nd], vec![0.0; nd], vec![0.0; nd]);
     let mut iterations = 0usize;
     let mut relative = 1.0;
+    // stagnation: the best recurrence residual so far and the iteration that halved it
+    let (mut best_residual, mut best_at, mut stalled) = (f64::INFINITY, 0usize, false);
     if bnorm > 0.0 {
         // restarted from the true residual when the recurrence converged but the truth did not
         'outer: loop {
@@ -1395,8 +1404,15 @@ fn solve_cg(
                 let alpha = rz / pq;
                 axpy(alpha, &p, &mut x);
                 axpy(-alpha, &q, &mut r);
-                if pdot(&r, &r).sqrt() <= params.tolerance * bnorm {
+                let residual = pdot(&r, &r).sqrt();
+                if residual <= params.tolerance * bnorm {
                     break;
+                }
+                if residual < 0.5 * best_residual {
+                    (best_residual, best_at) = (residual, iterations);
+                } else if iterations - best_at >= STALL_WINDOW {
+                    stalled = true;
+                    break 'outer;
                 }
                 precondition(&r, &mut z);
                 let rz_new = pdot(&r, &z);
@@ -1423,6 +1439,15 @@ fn solve_cg(
         let mut rr: Vec<f64> = y.iter().map(|v| -v).collect();
         mask(fixed, &mut rr);
         relative = pdot(&rr, &rr).sqrt() / bnorm;
+    }
+    if stalled && (relative.is_nan() || relative > params.tolerance) {
+        return Err(CoreError::Stalled {
+            method: params.method.name(),
+            iterations,
+            window: STALL_WINDOW,
+            relative_residual: relative,
+            tolerance: params.tolerance,
+        });
     }
     if relative.is_nan() || relative > params.tolerance {
         return Err(CoreError::NotConverged {

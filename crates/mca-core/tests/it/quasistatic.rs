@@ -378,6 +378,39 @@ fn extreme_poisson_ratios_converge_to_hooke() {
     }
 }
 
+/// A singular operator is reported as stalled within the stall window instead of running to
+/// max_iterations: without a rotation stiffness, automata held by one bond rotate freely (C = 0.1,
+/// base 8, seed 2: the residual plateaus at 1.7e-2), and before the stall test the solve ran
+/// the default 100 000 iterations before giving up. The same sample with the default stiffness
+/// converges (measured: 63 iterations at seed 1).
+#[test]
+fn a_singular_operator_is_reported_as_stalled_early() {
+    let sample = fcc(8.0, 12.0, 0.1, 2);
+    let m = zro2_elastic();
+    let free_rotations = EngineParams {
+        rotation_stiffness_factor: 0.0,
+        ..EngineParams::default()
+    };
+    let err = solve_modulus(&sample, &m, &free_rotations, &StaticParams::default()).unwrap_err();
+    match &err {
+        CoreError::Stalled {
+            iterations, window, ..
+        } => assert!(*iterations < 4 * window, "{iterations} iterations"),
+        other => panic!("{other}"),
+    }
+    assert!(
+        err.to_string().contains("rotation_stiffness_factor"),
+        "{err}"
+    );
+    let ok = solve_modulus(
+        &sample,
+        &m,
+        &EngineParams::default(),
+        &StaticParams::default(),
+    );
+    assert!(ok.is_ok(), "{:?}", ok.err());
+}
+
 #[test]
 fn errors_are_typed_and_name_their_key() {
     let sample = fcc(4.0, 6.0, 0.0, 1);
