@@ -6,6 +6,19 @@ use mca_core::{EngineParams, Simulation, State, SurfaceRule};
 
 use crate::helpers::{fcc, zro2_elastic};
 
+/// A ZrO2 elastic simulation of `sample` under `rule`.
+fn with_rule(sample: &mca_lattice::Sample, rule: SurfaceRule) -> Simulation {
+    Simulation::new(
+        sample,
+        &zro2_elastic(),
+        &EngineParams {
+            surface_rule: rule,
+            ..EngineParams::default()
+        },
+    )
+    .unwrap()
+}
+
 /// Puts every pair into the exact homogeneous state of `sigma` (p = n·σ·n, τ = σn − p n) and every
 /// automaton's mean stress to its rule's mean of those pair stresses, so that one step changes
 /// nothing but recomputes the tensors.
@@ -40,15 +53,7 @@ fn face_area_rule_is_exact_on_faces_in_uniaxial_stress() {
     let sigma_zz = 1e8;
     let sigma = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, sigma_zz]];
     for (rule, exact) in [(SurfaceRule::FaceArea, true), (SurfaceRule::Plain, false)] {
-        let mut sim = Simulation::new(
-            &sample,
-            &zro2_elastic(),
-            &EngineParams {
-                surface_rule: rule,
-                ..EngineParams::default()
-            },
-        )
-        .unwrap();
+        let mut sim = with_rule(&sample, rule);
         impose(&mut sim, sigma);
         sim.step().unwrap();
         let st = sim.state();
@@ -105,15 +110,7 @@ fn load_across_a_plane_misses_only_the_edges() {
         (SurfaceRule::Plain, 1.0 - 1.0 / (2.0 * n_cells)),
         (SurfaceRule::FaceArea, 1.0 - 1.0 / (4.0 * n_cells * n_cells)),
     ] {
-        let sim = Simulation::new(
-            &sample,
-            &zro2_elastic(),
-            &EngineParams {
-                surface_rule: rule,
-                ..EngineParams::default()
-            },
-        )
-        .unwrap();
+        let sim = with_rule(&sample, rule);
         let st = sim.state();
         // σ_zz = 1: a crossing pair carries S (σ·n)_z = S n_z
         let mut load = 0.0;
@@ -164,15 +161,7 @@ fn end_layer_tensor_is_exact_under_the_loading_traction() {
         (SurfaceRule::FaceArea, 1.0),
         (SurfaceRule::FaceAreaPlainEnds, 0.5),
     ] {
-        let sim = Simulation::new(
-            &sample,
-            &zro2_elastic(),
-            &EngineParams {
-                surface_rule: rule,
-                ..EngineParams::default()
-            },
-        )
-        .unwrap();
+        let sim = with_rule(&sample, rule);
         let st = sim.state();
         let mut checked = 0;
         for &a in sample.top.iter().chain(sample.bottom.iter()) {
