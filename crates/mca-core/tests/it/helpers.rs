@@ -6,6 +6,17 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 pub fn fcc(base: f64, height: f64, porosity: f64, seed: u64) -> Sample {
+    try_fcc(base, height, porosity, seed).unwrap()
+}
+
+/// [`fcc`] without the unwrap: sample building refuses, e.g., a porous brick without a solid
+/// path between its loading layers (`LatticeError::NoLoadPath`).
+pub fn try_fcc(
+    base: f64,
+    height: f64,
+    porosity: f64,
+    seed: u64,
+) -> Result<Sample, mca_lattice::LatticeError> {
     let brick = BrickSpec {
         packing: Packing::Fcc,
         diameter_m: 1e-6,
@@ -20,7 +31,6 @@ pub fn fcc(base: f64, height: f64, porosity: f64, seed: u64) -> Sample {
             ..PoreSpec::default()
         },
     )
-    .unwrap()
 }
 
 /// A sample of arbitrary automata and pairs (for the two-automata closed forms): built from a

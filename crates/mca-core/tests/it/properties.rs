@@ -4,7 +4,7 @@ use mca_core::law::NormalLaw;
 use mca_core::{CompressionScene, EngineParams, Material, NoObserver, Simulation, run_compression};
 use proptest::prelude::*;
 
-use crate::helpers::{fcc, randomise};
+use crate::helpers::{fcc, randomise, try_fcc};
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
@@ -50,10 +50,14 @@ proptest! {
     }
 
     /// Random porosity (0–0.5) and seeds, compressed fast to fracture at the default time step:
-    /// never non-finite in 1000 steps.
+    /// never non-finite in 1000 steps. A draw that sample building refuses (a base-4 brick at
+    /// C ≈ 0.45 can lose every solid path between its loading layers: `NoLoadPath`, as for
+    /// C = 0.4549, seed 9741) is not a sample and is skipped.
     #[test]
     fn random_porosity_never_goes_nan(porosity in 0.0f64..0.5, seed in 0u64..10_000) {
-        let sample = fcc(4.0, 6.0, porosity, seed);
+        let built = try_fcc(4.0, 6.0, porosity, seed);
+        prop_assume!(!matches!(built, Err(mca_lattice::LatticeError::NoLoadPath { .. })));
+        let sample = built.unwrap();
         let scene = CompressionScene { velocity_m_s: 20.0, max_strain: 0.4, max_steps: 1000, ramp_time_s: Some(2e-9), ..CompressionScene::default() };
         let r = run_compression(&sample, &Material::zro2(1.0e9), &EngineParams::default(), &scene, &mut NoObserver).unwrap();
         prop_assert!(r.error.is_none(), "{:?}", r.error);
