@@ -4,7 +4,7 @@ use mca_core::law::NormalLaw;
 use mca_core::{CompressionScene, EngineParams, Material, NoObserver, Simulation, run_compression};
 use proptest::prelude::*;
 
-use crate::helpers::{fcc, randomise, try_fcc};
+use crate::helpers::{randomise, try_fcc};
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
@@ -34,7 +34,10 @@ proptest! {
     /// round-off after every step (each pair adds +F to one automaton and −F to the other).
     #[test]
     fn newtons_third_law(porosity in 0.0f64..0.4, seed in 0u64..1000) {
-        let sample = fcc(4.0, 5.0, porosity, seed);
+        // a refused draw is not a sample (NoLoadPath: 1 of 300 seeds at C = 0.4 on this brick)
+        let built = try_fcc(4.0, 5.0, porosity, seed);
+        prop_assume!(!matches!(built, Err(mca_lattice::LatticeError::NoLoadPath { .. })));
+        let sample = built.unwrap();
         let mut sim = Simulation::new(&sample, &Material::zro2(1.5e9), &EngineParams::default()).unwrap();
         randomise(&mut sim, 2.0, seed);
         for _ in 0..50 {
