@@ -446,6 +446,32 @@ impl StaticOperator {
         &self.site_pairs[self.offsets[i] as usize..self.offsets[i + 1] as usize]
     }
 
+    /// The local element response of pair `q` with D = 0: for end dofs x = (u_i, w_i, u_j, w_j)
+    /// (w = R θ), the 12 generalised forces (−F, −T_i/R, F, −T_j/R) with the torques of the
+    /// contact force at the contact point (q n × F) added to ±S μ. One column of the element
+    /// matrix K₀ for a unit x; shared by [`StaticOperator::assembled`] and the coarse space.
+    fn pair_response(&self, q: usize, x: &[f64; 12]) -> [f64; 12] {
+        let n = self.normal[q];
+        let (ui, wi) = ([x[0], x[1], x[2]], [x[3], x[4], x[5]]);
+        let (uj, wj) = ([x[6], x[7], x[8]], [x[9], x[10], x[11]]);
+        let du = sub(uj, ui);
+        let pf = self.pair_force(q, self.g_over_r * dot(n, du), du, wi, wj);
+        let fp = [pf[0], pf[1], pf[2]];
+        let sm = [pf[3], pf[4], pf[5]];
+        let arm = scale(cross(n, fp), self.half_r[q]);
+        let ti = add(sm, arm);
+        let tj = add(scale(sm, -1.0), arm);
+        let inv_r = 1.0 / self.radius;
+        let mut out = [0.0; 12];
+        for r in 0..3 {
+            out[r] = -fp[r];
+            out[3 + r] = -ti[r] * inv_r;
+            out[6 + r] = fp[r];
+            out[9 + r] = -tj[r] * inv_r;
+        }
+        out
+    }
+
     /// The pair's force on `first` and S μ, for a normal specific force `s`, the relative
     /// displacement `du` = u_j − u_i and the scaled rotations w = R θ.
     #[inline(always)]
@@ -650,7 +676,6 @@ impl StaticOperator {
         let dim = if coupled { 7 * self.n } else { 6 * self.n };
         let mut t = Vec::with_capacity(self.first.len() * (144 + 16) + 2 * self.n);
         let k = self.g_over_r;
-        let inv_r = 1.0 / self.radius;
         for q in 0..self.first.len() {
             let (i, j) = (self.first[q] as usize, self.second[q] as usize);
             let n = self.normal[q];
@@ -658,24 +683,11 @@ impl StaticOperator {
             for col in 0..12 {
                 let mut e = [0.0; 12];
                 e[col] = 1.0;
-                let (ui, wi) = ([e[0], e[1], e[2]], [e[3], e[4], e[5]]);
-                let (uj, wj) = ([e[6], e[7], e[8]], [e[9], e[10], e[11]]);
-                let du = sub(uj, ui);
-                let pf = self.pair_force(q, k * dot(n, du), du, wi, wj);
-                let fp = [pf[0], pf[1], pf[2]];
-                let sm = [pf[3], pf[4], pf[5]];
-                let arm = scale(cross(n, fp), self.half_r[q]);
-                let ti = add(sm, arm);
-                let tj = add(scale(sm, -1.0), arm);
+                let response = self.pair_response(q, &e);
                 for r in 0..3 {
-                    for (row, v) in [
-                        (6 * i + r, -fp[r]),
-                        (6 * i + 3 + r, -ti[r] * inv_r),
-                        (6 * j + r, fp[r]),
-                        (6 * j + 3 + r, -tj[r] * inv_r),
-                    ] {
-                        if v != 0.0 {
-                            t.push((row, dofs(col), v));
+                    for d in [r, 3 + r, 6 + r, 9 + r] {
+                        if response[d] != 0.0 {
+                            t.push((dofs(d), dofs(col), response[d]));
                         }
                     }
                 }
@@ -1047,12 +1059,10 @@ impl Coarse {
         // 6×6 blocks (row aggregate, column aggregate), summed in a fixed order
         let mut kc: BTreeMap<(u32, u32), [[f64; 6]; 6]> = BTreeMap::new();
         let phis: Vec<[[f64; 6]; 6]> = (0..n).map(|i| coarse.phi(i, positions[i], fixed)).collect();
-        // Φᵀ K₀ Φ, pair by pair (element matrices from `pair_force`)
+        // Φᵀ K₀ Φ, pair by pair (element responses from `pair_response`)
         let k = op.g_over_r;
-        let inv_r = 1.0 / op.radius;
         for q in 0..op.first.len() {
             let (i, j) = (op.first[q] as usize, op.second[q] as usize);
-            let n_q = op.normal[q];
             let (ai, aj) = (coarse.agg[i] as usize, coarse.agg[j] as usize);
             let ncol = if ai == aj { 6 } else { 12 };
             // column c: mode c % 6 of aggregate ai (c < 6) or aj
@@ -1064,20 +1074,12 @@ impl Coarse {
             let mut kphi = [[0.0; 12]; 12];
             for col in 0..ncol {
                 let (pi, pj) = (column(col, i, ai), column(col, j, aj));
-                let (ui, wi) = ([pi[0], pi[1], pi[2]], [pi[3], pi[4], pi[5]]);
-                let (uj, wj) = ([pj[0], pj[1], pj[2]], [pj[3], pj[4], pj[5]]);
-                let du = sub(uj, ui);
-                let pf = op.pair_force(q, k * dot(n_q, du), du, wi, wj);
-                let fp = [pf[0], pf[1], pf[2]];
-                let sm = [pf[3], pf[4], pf[5]];
-                let arm = scale(cross(n_q, fp), op.half_r[q]);
-                let ti = add(sm, arm);
-                let tj = add(scale(sm, -1.0), arm);
-                for r in 0..3 {
-                    kphi[r][col] = -fp[r];
-                    kphi[3 + r][col] = -ti[r] * inv_r;
-                    kphi[6 + r][col] = fp[r];
-                    kphi[9 + r][col] = -tj[r] * inv_r;
+                let mut x = [0.0; 12];
+                x[..6].copy_from_slice(&pi);
+                x[6..].copy_from_slice(&pj);
+                let response = op.pair_response(q, &x);
+                for (d, v) in response.into_iter().enumerate() {
+                    kphi[d][col] = v;
                 }
             }
             let mut local = [[0.0; 12]; 12];
