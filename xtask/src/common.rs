@@ -219,12 +219,8 @@ pub fn fit_law(
 
 /// Evaluates a normalised law with the parameters of a report.
 pub fn eval_law(kind: LawKind, p: &[f64], c: f64) -> f64 {
-    match kind {
-        LawKind::Power => (1.0 - c / p[0]).powf(p[1]),
-        LawKind::ShiftedPower => p[0] * (1.0 - c / p[1]).powf(p[2]),
-        LawKind::Exp => (-p[0] * c).exp(),
-        LawKind::Eq17 => (1.0 - c / p[0]).powf(p[1]) / (1.0 + c / p[2]).powf(p[3]),
-    }
+    use mca_fit::Model;
+    Law::normalised(kind).value(c, p)
 }
 
 /// A row of the report table: parameter · paper · ours ± stderr · ratio.
@@ -313,6 +309,7 @@ pub fn write_runs_csv(path: &Path, results: &[Value]) -> Result<()> {
             "nu_eff",
             "strength_pa",
             "strain_at_peak",
+            "peak_passed",
             "broken_pairs",
             "steps",
             "wall_s",
@@ -348,4 +345,34 @@ pub fn write_report(out: &Path, md: &str) -> Result<()> {
     std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
     eprintln!("wrote {}", path.display());
     Ok(())
+}
+
+/// The loading diagram of a sweep run, (strain, stress in Pa), from `<out>/runs/<id>.csv`.
+pub fn read_diagram(out: &Path, id: &str) -> Result<Vec<(f64, f64)>> {
+    let csv_path = out.join("runs").join(format!("{id}.csv"));
+    let text = std::fs::read_to_string(&csv_path)
+        .with_context(|| format!("reading {}", csv_path.display()))?;
+    Ok(text
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let mut f = l.split(',');
+            let strain: f64 = f.nth(2)?.parse().ok()?;
+            let stress: f64 = f.next()?.parse().ok()?;
+            Some((strain, stress))
+        })
+        .collect())
+}
+
+/// The strain the diagram needs after its peak to fall below half the peak stress (the
+/// paper's "sharp drop" is a small value), or None when it never does within the run.
+pub fn strain_to_half_peak(rows: &[(f64, f64)]) -> Option<f64> {
+    let (k, &(eps_peak, peak)) = rows
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.1.total_cmp(&b.1.1))?;
+    rows[k..]
+        .iter()
+        .find(|r| r.1 < 0.5 * peak)
+        .map(|r| r.0 - eps_peak)
 }

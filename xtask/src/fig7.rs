@@ -108,10 +108,24 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     writeln!(md, "{}.\n", common::cost_line(&results, wall))?;
     writeln!(
         md,
-        "| C | base (d) | samples | mean E (GPa) | max \\|E_i − E\\|/E (%) | \\|E − E0\\|/E0 (%) |\n| --- | --- | --- | --- | --- | --- |"
+        "The paper (section 4) plots \"the relative deviation from the mean Young's modulus, E, of the calculated values, E_i, observed for all the samples\" and takes a size as representative when that deviation stays within 5 % (porous samples; for the solid, |E_eff − E0| ≤ 3 %). We read \"the mean\" as the mean of the samples of the same size and porosity (reading A: the scatter between pore placements, which is what a representative volume must make small). Reading B, the mean over all samples of that porosity at every size, mixes the size trend into the deviation; it is given beside A.\n"
+    )?;
+    writeln!(
+        md,
+        "| C | base (d) | samples | mean E (GPa) | max \\|E_i − E\\|/E (%), reading A | max \\|E_i − E\\|/E (%), reading B | \\|E − E0\\|/E0 (%) |\n| --- | --- | --- | --- | --- | --- | --- |"
     )?;
     let mut series: Vec<Series> = Vec::new();
     let mut representative: BTreeMap<u64, Option<f64>> = BTreeMap::new();
+    let mut representative_b: BTreeMap<u64, Option<f64>> = BTreeMap::new();
+    // reading B: the mean over every sample of the porosity, all sizes
+    let grand_mean = |ck: u64| -> f64 {
+        let all: Vec<f64> = groups
+            .iter()
+            .filter(|((c, _), _)| *c == ck)
+            .flat_map(|(_, es)| es.iter().copied())
+            .collect();
+        all.iter().sum::<f64>() / all.len().max(1) as f64
+    };
     for (k, c) in std::iter::once(0.0)
         .chain(preset.porosities.iter().copied())
         .enumerate()
@@ -120,6 +134,9 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         let mut pts = Vec::new();
         let mut first_ok: Option<f64> = None;
         let mut all_ok_from_here = true;
+        let mut first_ok_b: Option<f64> = None;
+        let mut all_ok_b = true;
+        let grand = grand_mean(ck);
         for &b in preset.bases.iter().rev() {
             let Some(es) = groups.get(&(ck, (b * 1e3).round() as u64)) else {
                 continue;
@@ -129,13 +146,23 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
                 .iter()
                 .map(|e| 100.0 * (e - mean).abs() / mean)
                 .fold(0.0, f64::max);
+            let max_dev_b = es
+                .iter()
+                .map(|e| 100.0 * (e - grand).abs() / grand)
+                .fold(0.0, f64::max);
             let vs_e0 = 100.0 * (mean - e0).abs() / e0;
             writeln!(
                 md,
-                "| {c:.2} | {b} | {} | {:.2} | {max_dev:.2} | {vs_e0:.2} |",
+                "| {c:.2} | {b} | {} | {:.2} | {max_dev:.2} | {max_dev_b:.2} | {vs_e0:.2} |",
                 es.len(),
                 mean / 1e9
             )?;
+            if c != 0.0 {
+                all_ok_b &= max_dev_b <= preset.porous_criterion_percent;
+                if all_ok_b {
+                    first_ok_b = Some(b);
+                }
+            }
             for e in es {
                 let y = if c == 0.0 {
                     100.0 * (e - e0) / e0
@@ -155,6 +182,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             }
         }
         representative.insert(ck, first_ok);
+        representative_b.insert(ck, if c == 0.0 { first_ok } else { first_ok_b });
         let label = if c == 0.0 {
             "solid: (E − E0)/E0".to_string()
         } else {
@@ -164,7 +192,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     }
     writeln!(
         md,
-        "\n## Representative size (smallest base from which every larger base also meets the criterion)\n\n| C | criterion | base (d) | paper |\n| --- | --- | --- | --- |"
+        "\n## Representative size (smallest base from which every larger base also meets the criterion)\n\n| C | criterion | base (d), reading A | base (d), reading B | paper |\n| --- | --- | --- | --- | --- |"
     )?;
     for (ck, b) in &representative {
         let c = *ck as f64 / 1e6;
@@ -185,11 +213,35 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
                 },
             )
         };
+        let shown =
+            |b: &Option<f64>| b.map_or("not reached in the range".to_string(), |b| format!("{b}"));
         writeln!(
             md,
-            "| {c:.2} | {crit} | {} | {paper} |",
-            b.map_or("not reached in the range".to_string(), |b| format!("{b}"))
+            "| {c:.2} | {crit} | {} | {} | {paper} |",
+            shown(b),
+            shown(&representative_b[ck])
         )?;
+    }
+    // size convergence of the porous mean, each base divided by the solid brick of that base
+    writeln!(
+        md,
+        "\n## Size convergence of the mean\n\nMean E of the samples of each size divided by the solid brick of the same size (the normalisation of Figs. 9 and 10); the last column is the change from the previous base.\n\n| C | base (d) | E/E_solid | change |\n| --- | --- | --- | --- |"
+    )?;
+    for &c in &preset.porosities {
+        let ck = (c * 1e6).round() as u64;
+        let mut previous: Option<f64> = None;
+        for &b in &preset.bases {
+            let bk = (b * 1e3).round() as u64;
+            let (Some(es), Some(solid)) = (groups.get(&(ck, bk)), groups.get(&(0, bk))) else {
+                continue;
+            };
+            let rel = es.iter().sum::<f64>() / es.len() as f64 / solid[0];
+            let change = previous.map_or(String::new(), |p| {
+                format!("{:+.2} %", 100.0 * (rel / p - 1.0))
+            });
+            writeln!(md, "| {c:.2} | {b} | {rel:.4} | {change} |")?;
+            previous = Some(rel);
+        }
     }
     save(
         &Figure {
@@ -202,5 +254,16 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     )?;
     writeln!(md, "\n![Fig. 7](fig7.png)")?;
     common::write_report(out, &md)?;
+    if preset_name == "paper" {
+        let docs = common::workspace_root().join("docs");
+        std::fs::create_dir_all(docs.join("img"))?;
+        std::fs::copy(out.join("fig7.png"), docs.join("img/paper_fig7.png"))?;
+        let text = format!(
+            "<!-- generated by `cargo xtask reproduce-fig7 --preset paper`; do not edit -->\n{}",
+            md.replace("](fig7.png)", "](img/paper_fig7.png)")
+        );
+        std::fs::write(docs.join("fig7-paper.md"), text)?;
+        eprintln!("wrote docs/fig7-paper.md");
+    }
     Ok(())
 }

@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
 use crate::common::{self, Preset};
 use crate::plot::{Figure, PALETTE, Series, save};
@@ -30,7 +30,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     writeln!(md, "{}.\n", common::cost_line(&results, wall))?;
     writeln!(
         md,
-        "| C | E_eff (GPa) | strength (MPa) | strain at peak (%) | final stress / peak | broken pairs | stop |\n| --- | --- | --- | --- | --- | --- | --- |"
+        "| C | E_eff (GPa) | strength (MPa) | strain at peak (%) | strain from peak to half the peak (%) | final stress / peak | broken pairs | stop |\n| --- | --- | --- | --- | --- | --- | --- | --- |"
     )?;
     let mut sorted: Vec<_> = results.iter().filter(|r| r["complete"] == true).collect();
     sorted.sort_by(|a, b| {
@@ -41,25 +41,19 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     });
     for (k, r) in sorted.iter().enumerate() {
         let id = r["run_id"].as_str().unwrap_or_default();
-        let csv_path = out.join("runs").join(format!("{id}.csv"));
-        let text = std::fs::read_to_string(&csv_path)
-            .with_context(|| format!("reading {}", csv_path.display()))?;
-        let rows: Vec<(f64, f64)> = text
-            .lines()
-            .skip(1)
-            .filter_map(|l| {
-                let mut f = l.split(',');
-                let strain: f64 = f.nth(2)?.parse().ok()?;
-                let stress: f64 = f.next()?.parse().ok()?;
-                Some((100.0 * strain, stress / 1e6))
-            })
+        let diagram = common::read_diagram(out, id)?;
+        let to_half = common::strain_to_half_peak(&diagram)
+            .map_or("never".to_string(), |d| format!("{:.3}", 100.0 * d));
+        let rows: Vec<(f64, f64)> = diagram
+            .iter()
+            .map(|&(strain, stress)| (100.0 * strain, stress / 1e6))
             .collect();
         let c = r["sample"]["porosity_target"].as_f64().unwrap_or(0.0);
         let last = rows.last().map_or(f64::NAN, |p| p.1);
         let peak = r["strength_pa"].as_f64().unwrap_or(f64::NAN) / 1e6;
         writeln!(
             md,
-            "| {c:.2} | {:.2} | {peak:.0} | {:.3} | {:.2} | {} | {} |",
+            "| {c:.2} | {:.2} | {peak:.0} | {:.3} | {to_half} | {:.2} | {} | {} |",
             r["e_eff_pa"].as_f64().unwrap_or(f64::NAN) / 1e9,
             100.0 * r["strain_at_peak"].as_f64().unwrap_or(f64::NAN),
             last / peak,

@@ -4,6 +4,7 @@
 //! `.cargo/config.toml`. It holds no physics: it drives `mca_cli`'s sweeps and `mca-fit`'s
 //! fits, and writes figures and reports.
 
+mod brittle_study;
 mod common;
 mod fig11;
 mod fig6;
@@ -11,9 +12,11 @@ mod fig7;
 mod fig8;
 mod plot;
 mod porosity_figure;
+mod rotation_study;
 mod savings;
 mod solver_check;
 mod surface_study;
+mod tail_study;
 mod tradeoff;
 
 use std::fmt::Write as _;
@@ -90,6 +93,25 @@ enum Task {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// What shapes the post-peak branch of porous loading diagrams: friction of broken pairs,
+    /// their shear and moment, velocity, rotation law, size (writes docs/brittle-diagrams.md).
+    BrittleStudy(ReproArgs),
+    /// What sets the modulus at high porosity: size convergence, load-free fragments,
+    /// pore-free loading layers, the strain window of E (writes docs/high-porosity.md).
+    TailStudy(ReproArgs),
+    /// The relative-rotation law (Eq. 14 against the harmonic mean) against porosity, static
+    /// moduli beside the paper's Eq. 15 (writes docs/rotation-law.md).
+    RotationStudy {
+        /// Brick base (d); height 1.5 × base. docs/rotation-law.md is written for the defaults.
+        #[arg(long, default_value_t = rotation_study::DEFAULT_BASE)]
+        base: f64,
+        /// Seeds of each porous point.
+        #[arg(long, value_delimiter = ',')]
+        seeds: Option<Vec<u64>>,
+        /// Threads of each solve.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
 }
 
 fn main() -> Result<()> {
@@ -123,6 +145,24 @@ fn main() -> Result<()> {
         Task::SurfaceStudy { bases, threads } => surface_study::run(
             &common::workspace_root().join("target/repro/surface-study"),
             bases.as_deref().unwrap_or(surface_study::DEFAULT_BASES),
+            threads,
+        ),
+        Task::TailStudy(a) => {
+            let out = out_dir(&a, "tail-study");
+            tail_study::run(&a.preset, &out)
+        }
+        Task::BrittleStudy(a) => {
+            let out = out_dir(&a, "brittle-study");
+            brittle_study::run(&a.preset, &out, parallel(a.parallel))
+        }
+        Task::RotationStudy {
+            base,
+            seeds,
+            threads,
+        } => rotation_study::run(
+            &common::workspace_root().join("target/repro/rotation-study"),
+            base,
+            seeds.as_deref().unwrap_or(rotation_study::DEFAULT_SEEDS),
             threads,
         ),
         Task::Tradeoff(a) => {
@@ -178,58 +218,36 @@ fn reproduce_all(a: &ReproArgs) -> Result<()> {
     Ok(())
 }
 
-/// What the quick presets are for, and what is known about their distance to the paper; the
-/// figures measured by hand are given with the commands that reproduce them.
+/// What the quick presets are for and where the paper-protocol results are. It holds no
+/// measured numbers: those live in the generated reports it links, each with the command that
+/// regenerates it.
 const RESULTS_PREFACE: &str = "
-The quick presets use small bricks (6–14 µm) and few seeds so that each figure takes minutes on
-two cores; the paper used 20–40 µm and five seeds (`--preset paper`, hours). Two measured effects
-make the quick modulus fall faster with porosity than the paper's Eq. 15 (E/E0 at C = 0.2, seed 1,
-from `mca modulus configs/solid-10um.toml --set sample.porosity=0.2 --set sample.base=B --set
-sample.height=1.5B`, each divided by the solid brick of its size):
+The quick presets below use small bricks (6–14 µm) and few seeds so that each figure takes
+minutes on two cores; small bricks are softer and weaker than the paper's 20–40 µm ones, so
+their fits are not the paper's protocol. The paper's protocol and the studies behind the model
+choices have their own generated reports:
 
-| brick | E/E0 at C = 0.2 |
-| --- | --- |
-| base 10, loading layers pore-free (the default) | 0.473 |
-| base 10, `--set sample.keep_loading_layers=false` | 0.504 |
-| base 20, loading layers pore-free | 0.502 |
-| paper, Eq. 15 | 0.539 |
+- [fig9-paper.md](fig9-paper.md): Fig. 9 at the paper's sizes and seeds (static solver,
+  minutes; `cargo xtask reproduce-fig9 --preset paper`), with the points beside the paper's
+  Eq. 15, the local slope d ln E/dC and the change point.
+- [fig7-paper.md](fig7-paper.md): Fig. 7 at the paper's sizes (bases 10–50 µm, 5 seeds,
+  static solver; `cargo xtask reproduce-fig7 --preset paper`), the representative sizes under
+  two readings of the paper's criterion and the size convergence of the mean at C = 0.1, 0.25,
+  0.3, 0.5.
+- [fig10-subset.md](fig10-subset.md): Fig. 10 at the paper's sizes for C = 0–30 % (explicit
+  dynamics to fracture; `cargo xtask reproduce-fig10 --preset subset`).
+- [rotation-law.md](rotation-law.md): the relative-rotation law of the paper's Eq. 14 against
+  the MCA authors' public code's, static moduli against porosity (`cargo xtask
+  rotation-study`).
+- [brittle-diagrams.md](brittle-diagrams.md): what shapes the post-peak branch: broken-pair
+  friction, their shear and moment, loading velocity, rotation law, size (`cargo xtask
+  brittle-study`).
+- [high-porosity.md](high-porosity.md): what sets the modulus at C ≥ 0.4 (`cargo xtask
+  tail-study`).
 
-Pore-free loading layers raise the porosity of the interior (by 21/19 at height 15), and small
-bricks are softer; both shrink as the brick grows. The relative-rotation stiffness, whose
-coefficient the paper's Eq. 14 does not give, also matters: `engine.rotation_stiffness_factor`
-0 / 1 / 3 gave Eq. 15 Cmax = 0.613 / 0.752 / 0.769 and m = 2.14 / 2.35 / 2.26 on the Fig. 9
-quick preset (measured with the earlier plain end layers, `face-area-plain-ends`). With the
-current rule, static solves of base-20 bricks (seeds 1–2, each divided by the solid brick with the
-same factor; `mca modulus configs/solid-10um.toml --set sample.base=20 --set sample.height=30
---set sample.porosity=C --set sample.seed=S --set engine.rotation_stiffness_factor=F`) give
-E/E0 at C = 0.1 / 0.2 / 0.3 / 0.5 of 0.718 / 0.488 / 0.304 / 0.075 (F = 0.5), 0.727 / 0.502 /
-0.321 / 0.086 (F = 1, the default), 0.736 / 0.516 / 0.337 / 0.097 (F = 2) and 0.743 / 0.528 /
-0.350 / 0.108 (F = 4), against the paper's Eq. 15 0.753 / 0.539 / 0.359 / 0.106: a rotation
-stiffness about four times the reference code's comes within 2.5 % of the paper's curve. The
-surface rule at pore walls does not: plain, divisor, face-area-plain-ends and face-area give
-E/E0 = 0.502–0.506 at C = 0.2 on the same bricks. With F = 0 the static solve of a porous
-base-20 brick stalls (relative residual 3e-3: automata held by a single bond have a free
-rotation) and is reported as stalled after 2000 iterations without progress; the explicit path
-runs it.
-
-Paper preset, Fig. 9 (moduli, static solver), run to the end: `cargo xtask reproduce-fig9
---preset paper` (68 runs at bases 20/30/40, up to 138 083 automata, 5 seeds) took 216 s on two
-cores and gives Eq. 15 Cmax = 0.813 ± 0.007 (paper 0.7213, ratio 1.127) and m = 2.402 ± 0.032
-(1.9026, ratio 1.263), the exponential m = 3.33 ± 0.04 (3.0872, 1.079) and Eq. 16 EP / Cmax / m
-= 0.939 / 0.747 / 2.03 (0.9472 / 0.6761 / 1.6292); E/E0 = 0.506 at C = 0.2 against the paper's
-Eq. 15 value 0.539, and 0.100 at C = 0.5 against 0.106. The end layers as loaded faces and the
-mean-stress gain floor at pore walls (the surface rule since the end-layer study of
-docs/model.md) moved these by less than 1 % (before: Cmax 0.811, m 2.388): the porous moduli are
-divided by the solid brick of the same size, whose end effect cancels. The same sweep with the explicit
-elastic loading was estimated at 4–5 h (an elastic base-20 brick, 0.4 % strain: 90 s on one
-loaded core; work grows as base⁴); the static and explicit moduli agree within 0.3 %
-(docs/solver-check.md). At this size the pore-free loading layers are not the reason for the
-gap: `--preset paper-open` (pores in the loading layers too, 228 s, with the earlier plain end
-layers) gave Cmax = 0.825 ± 0.006, m = 2.387 ± 0.024 and E/E0 = 0.514 at C = 0.2. The remaining candidate is the
-relative-rotation stiffness, whose coefficient the paper does not give (above; the surface rule
-at pore walls was measured not to matter). Paper preset, Fig. 10 (strength,
-explicit dynamics to fracture): estimated 35–45 h on two cores, not run to the end; it resumes
-after an interruption without redoing finished runs.
+The whole Fig. 10 protocol (`--preset paper`: 14 porosities × 5 seeds at 20–40 µm, explicit
+dynamics) is many hours on two cores; it resumes after an interruption without redoing
+finished runs.
 ";
 
 fn porosity(spec: &porosity_figure::FigureSpec, a: ReproArgs) -> Result<()> {

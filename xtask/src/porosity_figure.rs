@@ -295,16 +295,136 @@ pub fn run(
             c.c_star / 0.19923517
         )?;
     }
+    let paper_curve: Vec<f64> = spec.laws[0].paper.iter().map(|p| p.1).collect();
     writeln!(
         md,
-        "\n## Points\n\n| C | {} mean | sd | n |\n| --- | --- | --- | --- |",
-        spec.symbol
+        "\n## Points\n\nBeside the paper's {} curve (Cmax {}, m {}); the deviation is ours over the paper's.\n\n| C | {} mean | sd | n | paper {} | deviation |\n| --- | --- | --- | --- | --- | --- |",
+        spec.laws[0].label, paper_curve[0], paper_curve[1], spec.symbol, spec.laws[0].label
     )?;
     for p in &points {
-        writeln!(md, "| {:.3} | {:.4} | {:.4} | {} |", p.0, p.1, p.2, p.3)?;
+        let paper = common::eval_law(spec.laws[0].kind, &paper_curve, p.0);
+        writeln!(
+            md,
+            "| {:.3} | {:.4} | {:.4} | {} | {paper:.4} | {:+.1} % |",
+            p.0,
+            p.1,
+            p.2,
+            p.3,
+            100.0 * (p.1 / paper - 1.0)
+        )?;
+    }
+    if !spec.moduli_only {
+        md.push_str(&peak_table(&results));
+    }
+    let slopes = local_slopes(&points);
+    if !slopes.is_empty() {
+        writeln!(
+            md,
+            "\n## Local slope\n\nd ln({})/dC between neighbouring porosities (the difference of the mean logarithms over ΔC; the error is the standard error of the two means, propagated), beside the paper's {}, whose slope is −m/(Cmax − C). A change of law at a percolation threshold would show as a step in this slope.\n\n| C (midpoint) | slope | ± | paper |\n| --- | --- | --- | --- |",
+            spec.symbol, spec.laws[0].label
+        )?;
+        let (cmax, m) = (paper_curve[0], paper_curve[1]);
+        for &(c, slope, err) in &slopes {
+            writeln!(
+                md,
+                "| {c:.3} | {slope:.2} | {err:.2} | {:.2} |",
+                -m / (cmax - c)
+            )?;
+        }
+        let max_mid = slopes.iter().map(|s| s.0).fold(0.0, f64::max);
+        save(
+            &Figure {
+                title: format!("{}: local slope ({preset_name} preset)", spec.title),
+                x_label: "porosity C".into(),
+                y_label: format!("d ln({})/dC", spec.symbol),
+                series: vec![
+                    Series::markers("MCA (± standard error)", slopes.clone(), PALETTE[0]),
+                    Series::curve(
+                        format!("paper {}", spec.laws[0].label),
+                        move |c| -m / (cmax - c),
+                        0.0,
+                        max_mid,
+                        PALETTE[4],
+                    )
+                    .dashed(),
+                ],
+            },
+            &out.join(format!("{}_slope", spec.figure)),
+        )?;
+        writeln!(md, "\n![local slope]({}_slope.png)", spec.figure)?;
     }
     md.push_str(&crate::percolation_table(&results));
     writeln!(md, "\n![{}]({}.png)", spec.title, spec.figure)?;
     common::write_report(out, &md)?;
+    if preset_name != "quick" && preset_name != "smoke" {
+        publish(out, spec.figure, preset_name, &md)?;
+    }
     Ok(Outcome { points, fits })
+}
+
+/// (C midpoint, d ln y/dC, standard error) between neighbouring points with a positive mean.
+fn local_slopes(points: &[(f64, f64, f64, usize)]) -> Vec<(f64, f64, f64)> {
+    points
+        .windows(2)
+        .filter(|w| w[0].1 > 0.0 && w[1].1 > 0.0 && w[1].0 > w[0].0)
+        .map(|w| {
+            let (a, b) = (w[0], w[1]);
+            let dc = b.0 - a.0;
+            // standard error of ln(mean): sd / (mean √n)
+            let se = |p: (f64, f64, f64, usize)| p.2 / (p.1 * (p.3.max(1) as f64).sqrt());
+            (
+                0.5 * (a.0 + b.0),
+                (b.1.ln() - a.1.ln()) / dc,
+                (se(a).powi(2) + se(b).powi(2)).sqrt() / dc,
+            )
+        })
+        .collect()
+}
+
+/// How many strength runs per porosity ended without passing their peak (cut by
+/// `max_strain` or `max_steps` on a rising or flat branch): their strength is a lower bound.
+fn peak_table(results: &[Value]) -> String {
+    let mut groups: std::collections::BTreeMap<u64, (usize, usize)> = Default::default();
+    for r in results.iter().filter(|r| r["complete"] == true) {
+        let Some(c) = r["sample"]["porosity_target"].as_f64() else {
+            continue;
+        };
+        let g = groups.entry((c * 1e6).round() as u64).or_default();
+        g.0 += 1;
+        if r["peak_passed"] != true {
+            g.1 += 1;
+        }
+    }
+    let cut: usize = groups.values().map(|g| g.1).sum();
+    let mut s = format!(
+        "\n## Peaks\n\n{cut} of {} runs ended without passing their peak (the strength of such a run is the stress where it stopped, a lower bound).\n\n| C | runs | peak not passed |\n| --- | --- | --- |\n",
+        groups.values().map(|g| g.0).sum::<usize>()
+    );
+    for (c, (n, k)) in groups {
+        s.push_str(&format!("| {:.3} | {n} | {k} |\n", c as f64 / 1e6));
+    }
+    s
+}
+
+/// Copies a paper-preset report and its pictures into docs/ (docs/FIGURE-PRESET.md, pictures in
+/// docs/img/), so that the paper-protocol results are part of the documentation.
+fn publish(out: &Path, figure: &str, preset: &str, md: &str) -> Result<()> {
+    let docs = common::workspace_root().join("docs");
+    let img = docs.join("img");
+    std::fs::create_dir_all(&img)?;
+    let mut text = md.to_string();
+    for entry in std::fs::read_dir(out)? {
+        let name = entry?.file_name().to_string_lossy().into_owned();
+        if name.ends_with(".png") {
+            let target = format!("{preset}_{name}");
+            std::fs::copy(out.join(&name), img.join(&target))?;
+            text = text.replace(&format!("]({name})"), &format!("](img/{target})"));
+        }
+    }
+    let command = format!("cargo xtask reproduce-{figure} --preset {preset}");
+    let text = format!("<!-- generated by `{command}`; do not edit -->\n{text}");
+    let path = docs.join(format!("{figure}-{preset}.md"));
+    std::fs::write(&path, text)?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
 }

@@ -35,6 +35,7 @@ density_kg_m3 = 6000
 strength_pa = 2e9
 [engine]
 threads = 1
+friction = 0.3
 "#;
 
 struct Saving {

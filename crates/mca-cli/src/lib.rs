@@ -5,6 +5,7 @@
 //!
 //! Owns: files, formats (TOML, JSON, CSV, VTK), the terminal (progress, Ctrl-C), exit codes.
 //! The physics and the sample geometry belong to `mca-core` and `mca-lattice`.
+#![recursion_limit = "256"]
 
 pub mod commands;
 pub mod error;

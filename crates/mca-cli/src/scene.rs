@@ -82,7 +82,10 @@ pub struct EngineSection {
     pub dt_s: Option<f64>,
     pub predictor: Option<String>,
     pub surface_rule: Option<String>,
+    /// μ_f of broken pairs; required when pairs can break.
     pub friction: Option<f64>,
+    /// "paper-eq14" (default, k = G_i + G_j) or "harmonic-mean" (k = G_iG_j/(G_i + G_j)).
+    pub rotation_law: Option<String>,
     pub rotation_stiffness_factor: Option<f64>,
     /// 0 or absent: all available cores.
     pub threads: Option<usize>,
@@ -169,7 +172,8 @@ impl ResolvedRun {
     pub fn from_scene(scene: &Scene) -> Result<ResolvedRun> {
         use mca_core::fracture::{DruckerPrager, Mises};
         use mca_core::{
-            CompressionScene, EngineParams, Fracture, Material, Predictor, SurfaceRule,
+            CompressionScene, EngineParams, Fracture, Material, Predictor, RotationLawKind,
+            SurfaceRule,
         };
 
         let sample: SampleSection = scene.section("sample")?;
@@ -203,12 +207,21 @@ impl ResolvedRun {
         if let Some(name) = &e.surface_rule {
             engine.surface_rule = SurfaceRule::from_name(name).ok_or_else(|| {
                 input_error(format!(
-                    "engine.surface_rule = \"{name}\" is unknown: allowed values are \"face-area\", \"divisor\", \"pyramid-volume\", \"plain\""
+                    "engine.surface_rule = \"{name}\" is unknown: allowed values are {}",
+                    SurfaceRule::allowed_names()
                 ))
             })?;
         }
         if let Some(v) = e.friction {
             engine.friction = v;
+        }
+        if let Some(name) = &e.rotation_law {
+            engine.rotation_law = RotationLawKind::from_name(name).ok_or_else(|| {
+                input_error(format!(
+                    "engine.rotation_law = \"{name}\" is unknown: allowed values are {}",
+                    RotationLawKind::allowed_names()
+                ))
+            })?;
         }
         if let Some(v) = e.rotation_stiffness_factor {
             engine.rotation_stiffness_factor = v;
@@ -296,6 +309,16 @@ impl ResolvedRun {
         static_params
             .validate()
             .map_err(|e| input_error(e.to_string()))?;
+        // the friction of broken pairs is physics the paper does not give: a scene in which
+        // pairs can break must state it (no silent physical default)
+        let pairs_can_break = solver == Solver::Explicit
+            && material.strength_pa.is_finite()
+            && !matches!(engine.fracture, Fracture::None);
+        if pairs_can_break && e.friction.is_none() {
+            return Err(input_error(
+                "engine.friction is required when pairs can break (material.strength_pa finite,                  fracture.criterion not \"none\", explicit solver): the Coulomb coefficient μ_f                  of broken pairs in contact, >= 0. The paper gives no value; 0.3 is the MCA                  authors' public code's (docs/brittle-diagrams.md measures 0, 0.3, 0.6)",
+            ));
+        }
         Ok(ResolvedRun {
             sample,
             material,

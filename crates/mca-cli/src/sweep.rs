@@ -54,15 +54,28 @@ pub fn result_path(dir: &Path, id: &str) -> PathBuf {
     dir.join("runs").join(format!("{id}.json"))
 }
 
-/// A finished result of this run: parses, has `"complete": true`, the id it should have and
-/// the same overrides (a run whose overrides changed, e.g. another solver, is redone).
-fn valid_result(path: &Path, run: &RunSpec) -> Option<Value> {
+/// A finished result of this run: parses, has `"complete": true`, the id it should have, the
+/// same overrides and the same resolved scene (a run whose base scene or overrides changed,
+/// e.g. another solver or friction, is redone), and the same model choices that a scene may
+/// leave to their defaults (the rotation law and the surface rule: a result computed under
+/// another default is redone, never reused).
+fn valid_result(
+    path: &Path,
+    run: &RunSpec,
+    scene: &Scene,
+    resolved: &ResolvedRun,
+) -> Option<Value> {
     let text = std::fs::read_to_string(path).ok()?;
     let v: Value = serde_json::from_str(&text).ok()?;
     let same_sets = serde_json::to_value(&run.sets).ok()? == v["overrides"];
+    let same_scene = serde_json::to_value(&scene.table).ok()? == v["scene"];
+    let same_model = v["rotation_law"] == resolved.engine.rotation_law.name()
+        && v["surface_rule"] == resolved.engine.surface_rule.name();
     (v["complete"] == Value::Bool(true)
         && v["run_id"] == Value::String(run.id.clone())
-        && same_sets)
+        && same_sets
+        && same_scene
+        && same_model)
         .then_some(v)
 }
 
@@ -98,7 +111,10 @@ pub fn run_sweep(
         prepared.push((run, scene, resolved));
     }
     let todo: Vec<usize> = (0..runs.len())
-        .filter(|&k| valid_result(&result_path(dir, &runs[k].id), &runs[k]).is_none())
+        .filter(|&k| {
+            let (run, scene, resolved) = &prepared[k];
+            valid_result(&result_path(dir, &run.id), run, scene, resolved).is_none()
+        })
         .collect();
     let bar = if options.progress && std::io::stderr().is_terminal() {
         let bar = ProgressBar::new(runs.len() as u64);

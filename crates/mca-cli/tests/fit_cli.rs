@@ -293,3 +293,38 @@ fn bad_input_is_one_line_and_exit_2() {
     refuses(&["fit", g, "--change-point", "power"], "BELOW:ABOVE");
     refuses(&["fit", g, "--model", "power", "--param", "k=2"], "k");
 }
+
+/// `mca fit --model eq17` recovers the paper's Fig. 10b parameters (Cmax 0.3481, m 4.8947,
+/// C1 0.4018, n 0.6903) to 1e-4 from noise-free data over the paper's range 0 ≤ C ≤ 0.25.
+/// The data are Eq. 17 written out here, σ/σ0 = (1 − (C/Cmax)^m) / (1 + (C/C1)^n), printed
+/// with 17 significant digits, so only the fit limits the recovery.
+#[test]
+fn eq17_recovers_the_paper_parameters_from_noise_free_data() {
+    let truth = [
+        ("Cmax", 0.3481),
+        ("m", 4.8947),
+        ("C1", 0.4018),
+        ("n", 0.6903),
+    ];
+    let mut csv = String::from("C,strength\n");
+    for i in 0..=25 {
+        let c = 0.01 * i as f64;
+        let y = (1.0 - (c / 0.3481f64).powf(4.8947)) / (1.0 + (c / 0.4018f64).powf(0.6903));
+        csv.push_str(&format!("{c:.17e},{y:.17e}\n"));
+    }
+    let path = write_csv(&csv);
+    let v = json_of(&mca(&[
+        "fit",
+        path.to_str().unwrap(),
+        "--model",
+        "eq17",
+        "--json",
+    ]));
+    for (name, value) in truth {
+        let p = v["params"][name].as_f64().unwrap();
+        assert!(
+            ((p - value) / value).abs() <= 1e-4,
+            "{name} = {p}, paper {value}: {v}"
+        );
+    }
+}

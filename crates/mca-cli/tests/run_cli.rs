@@ -64,6 +64,9 @@ fn a_run_writes_diagram_summary_scene_and_vtk() {
         assert!(!summary[key].is_null(), "summary.{key} missing");
     }
     assert_eq!(summary["complete"], true);
+    // 0.3 % strain of a σc = 2 GPa brick ends on the rising branch: the strength is flagged
+    assert_eq!(summary["peak_passed"], false);
+    assert_eq!(summary["rotation_law"], "paper-eq14");
     assert_eq!(summary["threads"], 2);
     assert_eq!(summary["scene"]["sample"]["base"], 3);
     let e = summary["e_eff_pa"].as_f64().unwrap();
@@ -164,4 +167,43 @@ fn bad_scene_values_are_refused_before_anything_is_written() {
         "engine.rotation_stiffness_factor",
     );
     assert_input_error(&["engine.friction=-0.1"], "engine.friction");
+    assert_input_error(&["engine.rotation_law=stiff"], "engine.rotation_law");
+}
+
+/// A scene in which pairs can break must state the friction of broken pairs (physics the paper
+/// does not give); without fracture it is not needed.
+#[test]
+fn friction_is_required_when_pairs_can_break() {
+    let dir = temp_dir("friction");
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        "[sample]\nbase = 3\nheight = 4\ndiameter_m = 1e-6\nporosity = 0\n\n\
+         [material]\nyoung_modulus_pa = 80e9\npoisson_ratio = 0.3\ndensity_kg_m3 = 6000\n\
+         strength_pa = 2e9\n\n[loading]\nmax_strain = 0.003\nvelocity_m_s = 2\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = mca(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("engine.friction is required"), "{err}");
+    assert!(!out.exists(), "nothing written on bad input");
+    // without fracture the scene needs no friction
+    let o = mca(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--set",
+        "material.strength_pa=inf",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,7 +1,7 @@
 //! Measurement driver for docs/model.md and docs/performance.md (not a product: the CLI is).
 //!
 //! cargo run --release -p mca-core --example study -- compress base height porosity rule dt_factor v_m_s sigma_c max_strain threads [seed] [predictor] [ramp_factor]
-//! cargo run --release -p mca-core --example study -- vibrate base height porosity rule dt_factor steps [predictor] [nu]
+//! cargo run --release -p mca-core --example study -- vibrate base height porosity rule dt_factor steps [predictor] [nu] [rotation_law]
 
 use mca_core::{
     CompressionScene, EngineParams, Material, Predictor, Recorder, Simulation, SurfaceRule,
@@ -34,6 +34,10 @@ fn main() {
         let pred = Predictor::from_name(a.get(8).map(|s| s.as_str()).unwrap_or("two-pass"))
             .expect("predictor");
         let nu: f64 = arg(&a, 9, 0.3);
+        let rotation_law = mca_core::RotationLawKind::from_name(
+            a.get(10).map(|s| s.as_str()).unwrap_or("paper-eq14"),
+        )
+        .expect("rotation law");
         let sample = Sample::build(
             brick,
             PoreSpec {
@@ -53,6 +57,7 @@ fn main() {
             surface_rule: rule,
             dt_factor: dtf,
             predictor: pred,
+            rotation_law,
             ..EngineParams::default()
         };
         let mut sim = Simulation::new(&sample, &m, &p).unwrap();

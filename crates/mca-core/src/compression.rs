@@ -162,6 +162,12 @@ pub struct Summary {
     /// Peak stress, Pa, and the strain where it occurred.
     pub strength_pa: f64,
     pub strain_at_peak: f64,
+    /// Whether the diagram went past its peak, so that `strength_pa` is a maximum and not just
+    /// the stress where the run ended: the run stopped on a stress drop or past the peak, or
+    /// its last stress lies [`PEAK_PASSED_FALL`] or more below the peak. False for a run cut
+    /// by `max_strain` (or `max_steps`) on a rising or flat branch: its strength is a lower
+    /// bound only, and reports must say so.
+    pub peak_passed: bool,
     /// Strain at the first broken pair (NaN if none broke).
     pub strain_at_first_break: f64,
     pub final_strain: f64,
@@ -181,9 +187,15 @@ pub struct Summary {
     pub threads: usize,
     pub seed: u64,
     pub surface_rule: &'static str,
+    pub rotation_law: &'static str,
     pub predictor: &'static str,
     pub memory_bytes_per_automaton: f64,
 }
+
+/// The relative fall below the peak stress that shows a diagram has passed its peak when a run
+/// ends on `max_strain`: a clear fall, larger than the stress ripple of a quasi-static elastic
+/// branch (under 1 % at the default loading), so a flat or rising branch never counts.
+pub const PEAK_PASSED_FALL: f64 = 0.05;
 
 /// The outcome of a run: the summary of what was computed, whether it is complete, and why it stopped.
 #[derive(Debug, Clone)]
@@ -382,7 +394,8 @@ impl<'s> CompressionRun<'s> {
                 }
             }
         }
-        let _ = last_stress;
+        let peak_passed = matches!(stop, StopReason::StressDrop | StopReason::PastPeak)
+            || (peak.0 > 0.0 && last_stress <= (1.0 - PEAK_PASSED_FALL) * peak.0);
         let wall = start.elapsed().as_secs_f64();
         observer.finished(sim.state());
 
@@ -433,6 +446,7 @@ impl<'s> CompressionRun<'s> {
                 .fold(f64::NAN, f64::max),
             strength_pa: if error.is_none() { peak.0 } else { f64::NAN },
             strain_at_peak: if error.is_none() { peak.1 } else { f64::NAN },
+            peak_passed: error.is_none() && peak_passed,
             strain_at_first_break: first_break,
             final_strain: last_strain,
             broken_pairs: sim.broken_pairs(),
@@ -451,6 +465,7 @@ impl<'s> CompressionRun<'s> {
             threads: sim.threads(),
             seed: sample.pores.seed,
             surface_rule: engine.surface_rule.name(),
+            rotation_law: engine.rotation_law.name(),
             predictor: engine.predictor.name(),
             memory_bytes_per_automaton: sim.state().memory_bytes() as f64 / n as f64,
         };

@@ -76,6 +76,7 @@ pub mod timestep;
 pub use compression::{CompressionScene, RunReport, StopReason, Summary, run_compression};
 pub use error::CoreError;
 pub use fracture::Fracture;
+pub use law::RotationLawKind;
 pub use material::Material;
 pub use observe::{Control, DiagramRow, NoObserver, Observer, Progress, Recorder};
 pub use quasistatic::{StaticMethod, StaticOperator, StaticParams, StaticReport, solve_modulus};

@@ -249,6 +249,7 @@ pub struct StaticReport {
     pub stress_area_m2: f64,
     pub loaded_length_m: f64,
     pub surface_rule: &'static str,
+    pub rotation_law: &'static str,
     pub threads: usize,
 }
 
@@ -277,7 +278,8 @@ pub struct StaticOperator {
     radius: f64,
     g_over_r: f64,
     two_g: f64,
-    half_g_rot: f64,
+    /// k_ij of the rotation law (times the sensitivity factor), Pa.
+    rotation_stiffness: f64,
     half_d: f64,
     /// S_0, m².
     area0: f64,
@@ -361,7 +363,12 @@ impl StaticOperator {
             radius,
             g_over_r: g / radius,
             two_g: 2.0 * g,
-            half_g_rot: 0.5 * g * engine.rotation_stiffness_factor,
+            rotation_stiffness: crate::law::RotationLaw::of(
+                material,
+                engine.rotation_law,
+                engine.rotation_stiffness_factor,
+            )
+            .stiffness(),
             half_d: 0.5 * d,
             area0: s0,
         }
@@ -486,7 +493,7 @@ impl StaticOperator {
         let tau = scale(delta_t, self.two_g / (2.0 * hr));
         let sa = self.area[q];
         let f = scale(add(scale(n, s), tau), sa);
-        let mu = scale(sub(w_j, w_i), inv_r * self.half_g_rot * hr * sa);
+        let mu = scale(sub(w_j, w_i), inv_r * self.rotation_stiffness * hr * sa);
         [f[0], f[1], f[2], mu[0], mu[1], mu[2]]
     }
 
@@ -911,6 +918,7 @@ fn solve_in_pool(
         stress_area_m2: area,
         loaded_length_m: h,
         surface_rule: engine.surface_rule.name(),
+        rotation_law: engine.rotation_law.name(),
         threads: engine.threads,
     })
 }

@@ -11,6 +11,7 @@ use mca_lattice::Sample;
 use crate::boundary::{BoundaryCondition, Prescribed};
 use crate::error::{CoreError, check};
 use crate::fracture::Fracture;
+use crate::law::{RotationLaw, RotationLawKind};
 use crate::material::Material;
 use crate::state::State;
 use crate::step::{AUTOMATON_CHUNK, Partial, Predictor, StageTimers, StepConstants, step};
@@ -21,7 +22,8 @@ use crate::timestep;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineParams {
     /// dt = dt_factor · R / c_p. Default [`timestep::DEFAULT_DT_FACTOR`] (0.5); dt may not exceed
-    /// [`timestep::stable_limit`] (0.6 R/c_s = 1.12 R/c_p at ν = 0.3).
+    /// [`timestep::stable_limit`] (0.6 R/c_s with the harmonic-mean rotation law, lowered by
+    /// a stiffer law: 0.74 R/c_p at ν = 0.3 with the default Eq. 14 law).
     pub dt_factor: f64,
     /// An explicit time step in s; overrides `dt_factor` and is checked against the same limit.
     pub dt_s: Option<f64>,
@@ -29,11 +31,17 @@ pub struct EngineParams {
     pub predictor: Predictor,
     /// Free-surface rule. Default [`SurfaceRule::FaceArea`].
     pub surface_rule: SurfaceRule,
-    /// Coulomb friction coefficient μ_f of broken pairs in contact. Default 0.3 (the reference
-    /// code's examples; not in the paper).
+    /// Coulomb friction coefficient μ_f of broken pairs in contact (≥ 0; +inf: no cap, broken
+    /// pairs keep their full shear and moment in compression). Default 0: the paper describes
+    /// an unlinked pair only by what it no longer resists and gives no friction, so it resists
+    /// overlap only (docs/model.md "Broken pairs"; the reference code's examples use 0.3).
+    /// Scenes in which pairs can break must state it.
     pub friction: f64,
-    /// Factor on the relative-rotation stiffness of mca-model.md §4 (S0 Eq. 14's own coefficient
-    /// is unreadable). Default 1; 0 switches the moment off (a study knob for Open point 2).
+    /// The relative-rotation law (its specific stiffness k_ij). Default
+    /// [`RotationLawKind::PaperEq14`], k = G_i + G_j.
+    pub rotation_law: RotationLawKind,
+    /// A sensitivity factor on the relative-rotation stiffness k_ij of `rotation_law`. Default
+    /// 1; 0 switches the moment off.
     pub rotation_stiffness_factor: f64,
     /// Fracture criterion. Default Mises (S0).
     pub fracture: Fracture,
@@ -49,7 +57,8 @@ impl Default for EngineParams {
             dt_s: None,
             predictor: Predictor::TwoPass,
             surface_rule: SurfaceRule::FaceArea,
-            friction: 0.3,
+            friction: 0.0,
+            rotation_law: RotationLawKind::PaperEq14,
             rotation_stiffness_factor: 1.0,
             fracture: Fracture::default(),
             threads: 1,
@@ -59,12 +68,15 @@ impl Default for EngineParams {
 
 impl EngineParams {
     pub fn validate(&self) -> Result<(), CoreError> {
-        check(
-            "engine.friction",
-            self.friction,
-            self.friction >= 0.0,
-            "must be >= 0",
-        )?;
+        // +inf is allowed: broken pairs keep their full shear and moment in compression
+        if self.friction != f64::INFINITY {
+            check(
+                "engine.friction",
+                self.friction,
+                self.friction >= 0.0,
+                "must be >= 0 (or inf)",
+            )?;
+        }
         check(
             "engine.rotation_stiffness_factor",
             self.rotation_stiffness_factor,
@@ -196,9 +208,15 @@ impl Simulation {
         material.validate()?;
         params.validate()?;
         check_explicit_material(material, params.predictor)?;
+        let rotation = RotationLaw::of(
+            material,
+            params.rotation_law,
+            params.rotation_stiffness_factor,
+        );
         let dt = timestep::resolve(
             material,
             sample.brick.diameter_m,
+            rotation.stiffness(),
             params.dt_factor,
             params.dt_s,
         )?;
@@ -219,7 +237,7 @@ impl Simulation {
             params.fracture,
         );
         let constants = StepConstants {
-            rotation: crate::law::RotationLaw::scaled(material, params.rotation_stiffness_factor),
+            rotation,
             ..constants
         };
         let chunks = state.n_automata().div_ceil(AUTOMATON_CHUNK);

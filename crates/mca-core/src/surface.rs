@@ -47,17 +47,26 @@ impl SurfaceRule {
         }
     }
 
+    pub const ALL: [SurfaceRule; 5] = [
+        SurfaceRule::FaceArea,
+        SurfaceRule::FaceAreaPlainEnds,
+        SurfaceRule::Divisor,
+        SurfaceRule::PyramidVolume,
+        SurfaceRule::Plain,
+    ];
+
     /// Parses a name of [`SurfaceRule::name`].
     pub fn from_name(name: &str) -> Option<SurfaceRule> {
-        [
-            SurfaceRule::Plain,
-            SurfaceRule::Divisor,
-            SurfaceRule::PyramidVolume,
-            SurfaceRule::FaceArea,
-            SurfaceRule::FaceAreaPlainEnds,
-        ]
-        .into_iter()
-        .find(|r| r.name() == name)
+        Self::ALL.into_iter().find(|r| r.name() == name)
+    }
+
+    /// The allowed names, quoted and comma-separated, for error messages.
+    pub fn allowed_names() -> String {
+        Self::ALL
+            .iter()
+            .map(|r| format!("\"{}\"", r.name()))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 }
 

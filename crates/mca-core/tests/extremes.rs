@@ -10,8 +10,8 @@
 //! Every test runs in seconds in the test profile.
 
 use mca_core::{
-    CompressionScene, CoreError, EngineParams, Material, NoObserver, Predictor, RunReport,
-    StaticParams, StopReason, run_compression, solve_modulus, timestep,
+    CompressionScene, CoreError, EngineParams, Material, NoObserver, Predictor, RotationLawKind,
+    RunReport, StaticParams, StopReason, run_compression, solve_modulus, timestep,
 };
 use mca_lattice::{BrickSpec, LatticeError, Packing, PoreSpec, Sample};
 
@@ -108,13 +108,19 @@ fn poisson_zero_and_near_incompressible_are_right() {
 }
 
 /// ν < 0 down to the two-pass limit −0.5: right within the same tolerances (measured against
-/// the static solve: +0.04 % at −0.2, −1.4 % at −0.5 where D = −3).
+/// the static solve: +0.04 % at −0.2, −1.4 % at −0.5 where D = −3). Below ν ≈ −0.35 the
+/// default dt (0.5 R/c_p) lies above the stable limit of the Eq. 14 rotation law (0.397 R/c_s,
+/// 0.486 R/c_p at ν = −0.5), so these runs use dt 0.4 R/c_p.
 #[test]
 fn negative_poisson_ratios_are_right_down_to_the_two_pass_limit() {
     let sample = solid5();
     for nu in [-0.2, -0.5] {
         let m = material(nu);
-        let (e, n, es, ns) = explicit_and_static(&sample, &m, &engine(Predictor::TwoPass));
+        let params = EngineParams {
+            dt_factor: 0.4,
+            ..engine(Predictor::TwoPass)
+        };
+        let (e, n, es, ns) = explicit_and_static(&sample, &m, &params);
         eprintln!("ν {nu}: explicit E/E0 {e:.4} ν_eff {n:.4}; static {es:.4} {ns:.4}");
         assert!((n - nu).abs() < 0.015, "ν {nu}: ν_eff {n}");
         assert!((e - 1.0).abs() < 0.08, "ν {nu}: E/E0 {e}");
@@ -141,7 +147,11 @@ fn poisson_ratio_below_the_predictor_limit_is_refused() {
             mca_core::simulation::min_explicit_poisson_ratio(predictor),
             limit
         );
-        let e = engine(predictor);
+        // dt 0.4 R/c_p: the default 0.5 is above the stable limit at ν = −0.5 (previous test)
+        let e = EngineParams {
+            dt_factor: 0.4,
+            ..engine(predictor)
+        };
         for nu in bad {
             let err = run_compression(&sample, &material(nu), &e, &elastic(), &mut NoObserver)
                 .unwrap_err();
@@ -218,40 +228,51 @@ fn lagged_runaway_is_stopped_by_the_energy_detector() {
     assert!(r.complete && r.error.is_none(), "{:?}", r.error);
 }
 
-/// Time-step factors 0.5, 0.8, 1.0 and just below the stable limit 0.6 R/c_s (1.122 R/c_p at
-/// ν = 0.3) give the same E_eff within 2e-4 (measured 5e-5); just above the limit is refused.
+/// Time-step factors from 0.5 R/c_p to just below the stable limit give the same E_eff within
+/// 2e-4 (measured 5e-5 with the harmonic-mean law); just above the limit is refused. The
+/// limit at ν = 0.3 is 0.6 R/c_s = 1.122 R/c_p with the harmonic-mean rotation law and
+/// √(7/16) of that, 0.742 R/c_p, with the Eq. 14 law (timestep::rotation_dt_scale).
 #[test]
 fn time_step_factors_up_to_the_stable_limit_agree_and_above_it_are_refused() {
     let sample = solid5();
     let m = material(0.3);
     let unit = timestep::time_unit(&m, 1e-6);
-    let limit = timestep::stable_limit(&m, 1e-6) / unit;
-    assert!((limit - 1.122).abs() < 0.001, "{limit}");
-    let mut e_ref = f64::NAN;
-    for f in [0.5, 0.8, 1.0, 0.999 * limit] {
+    for (kind, expected_limit) in [
+        (RotationLawKind::HarmonicMean, 1.122),
+        (RotationLawKind::PaperEq14, 1.122 * (7.0f64 / 16.0).sqrt()),
+    ] {
+        let k = mca_core::law::RotationLaw::of(&m, kind, 1.0).stiffness();
+        let limit = timestep::stable_limit(&m, 1e-6, k) / unit;
+        assert!((limit - expected_limit).abs() < 0.001, "{limit}");
+        let mut e_ref = f64::NAN;
+        for f in [0.5, 0.7 * limit, 0.85 * limit, 0.999 * limit] {
+            let e = EngineParams {
+                dt_factor: f,
+                rotation_law: kind,
+                ..engine(Predictor::TwoPass)
+            };
+            let r = run(&sample, &m, &e, &elastic());
+            assert!(r.complete, "{} dt {f}: {:?}", kind.name(), r.error);
+            let ee = r.summary.e_eff_pa / m.young_modulus_pa;
+            eprintln!(
+                "{} dt {f:.4} R/c_p: E/E0 {ee:.6} ν_eff {:.5}",
+                kind.name(),
+                r.summary.nu_eff
+            );
+            if e_ref.is_nan() {
+                e_ref = ee;
+            }
+            assert!((ee / e_ref - 1.0).abs() < 2e-4, "dt {f}: {ee} vs {e_ref}");
+        }
         let e = EngineParams {
-            dt_factor: f,
+            dt_factor: 1.001 * limit,
+            rotation_law: kind,
             ..engine(Predictor::TwoPass)
         };
-        let r = run(&sample, &m, &e, &elastic());
-        assert!(r.complete, "dt {f}: {:?}", r.error);
-        let ee = r.summary.e_eff_pa / m.young_modulus_pa;
-        eprintln!(
-            "dt {f:.4} R/c_p: E/E0 {ee:.6} ν_eff {:.5}",
-            r.summary.nu_eff
-        );
-        if e_ref.is_nan() {
-            e_ref = ee;
-        }
-        assert!((ee / e_ref - 1.0).abs() < 2e-4, "dt {f}: {ee} vs {e_ref}");
+        let err = run_compression(&sample, &m, &e, &elastic(), &mut NoObserver).unwrap_err();
+        assert!(matches!(err, CoreError::TimeStepTooLarge { .. }), "{err}");
+        assert!(err.to_string().contains("above the stable limit"), "{err}");
     }
-    let e = EngineParams {
-        dt_factor: 1.001 * limit,
-        ..engine(Predictor::TwoPass)
-    };
-    let err = run_compression(&sample, &m, &e, &elastic(), &mut NoObserver).unwrap_err();
-    assert!(matches!(err, CoreError::TimeStepTooLarge { .. }), "{err}");
-    assert!(err.to_string().contains("above the stable limit"), "{err}");
 }
 
 /// Base 2 and 3 automata (18 and 48 automata): stable, and the explicit path reproduces the
@@ -402,27 +423,28 @@ fn porous_near_incompressible_runs_are_stable() {
     }
 }
 
-/// Porosity 0.6, near the loss of connectivity (base 8, seed 2, 406 automata): at the default
-/// 0.5 m/s the soft network is not loaded quasi-statically (E_eff 24 % above the static
-/// equilibrium), which the summary's `max_kinetic_ratio` flags (1.9 > 0.05); at 0.02 m/s the
-/// explicit path is right (within 1 % of the static solve) and the ratio is small.
+/// Porosity 0.6, near the loss of connectivity (base 8, seed 2, 406 automata), with the
+/// softer harmonic-mean rotation law: at the default 0.5 m/s the soft network is not loaded
+/// quasi-statically (E_eff 24 % above the static equilibrium), which the summary's
+/// `max_kinetic_ratio` flags (1.9 > 0.05); at 0.02 m/s the explicit path is right (within 1 %
+/// of the static solve) and the ratio is small. (With the stiffer Eq. 14 law the same brick
+/// at 0.5 m/s is within 1 % of the static solve but still flagged, KE/W 0.75: the flag is
+/// conservative there.)
 #[test]
 fn porosity_060_is_flagged_at_the_default_rate_and_right_when_slow() {
     let m = material(0.3);
     let sample = brick(8.0, 12.0, 0.6, 2).unwrap();
-    let st = solve_modulus(
-        &sample,
-        &m,
-        &engine(Predictor::TwoPass),
-        &StaticParams::default(),
-    )
-    .unwrap();
+    let params = EngineParams {
+        rotation_law: RotationLawKind::HarmonicMean,
+        ..engine(Predictor::TwoPass)
+    };
+    let st = solve_modulus(&sample, &m, &params, &StaticParams::default()).unwrap();
     for (v, quasi_static) in [(0.5, false), (0.02, true)] {
         let scene = CompressionScene {
             velocity_m_s: v,
             ..elastic()
         };
-        let r = run(&sample, &m, &engine(Predictor::TwoPass), &scene);
+        let r = run(&sample, &m, &params, &scene);
         let s = &r.summary;
         eprintln!(
             "C 0.6 seed 2 v {v}: explicit E/E0 {:.5} ν {:.4} KE/W {:.3}; static {:.5} {:.4}",

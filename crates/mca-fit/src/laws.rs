@@ -3,7 +3,9 @@
 //!
 //! Owns: [`Law`] (which law, whether y0 is fitted), its parameter layout, its box (Cmax
 //! above the largest porosity, exponents ≥ 0, C1 > 0) and its starting values from
-//! linearised fits of ln y. Must not know: the solver's internals or how data are read.
+//! linearised fits (of ln y for the power and exponential laws; of y itself, linear in two
+//! coefficients at fixed exponents, for Eq. 17). Must not know: the solver's internals or how
+//! data are read.
 //!
 //! Parameter order (y0 first only when fitted): power [y0] Cmax m; shifted-power EP Cmax m;
 //! exp [y0] m; eq17 [y0] Cmax m C1 n.
@@ -20,7 +22,9 @@ pub enum LawKind {
     ShiftedPower,
     /// y = y0 exp(−m C).
     Exp,
-    /// Eq. 17: y = y0 (1 − C/Cmax)^m / (1 + C/C1)^n.
+    /// Eq. 17: y = y0 (1 − (C/Cmax)^m) / (1 + (C/C1)^n). (Not (1 − C/Cmax)^m / (1 + C/C1)^n:
+    /// with the paper's parameters that form gives y/y0 = 0.16 at C = 0.1, far below the
+    /// paper's own Fig. 10b; see docs/model.md.)
     Eq17,
 }
 
@@ -110,7 +114,9 @@ impl Law {
     }
 
     /// The box: Cmax strictly above the largest porosity (so 1 − C/Cmax > 0 at every
-    /// point and ln of it exists), m and n ≥ 0 for the power laws, C1 > 0, EP ≥ 0.
+    /// point and ln of it exists), m ≥ 0 for the power laws, EP ≥ 0; for Eq. 17 Cmax above
+    /// the largest porosity (the numerator stays positive), m, n > 0 (at 0 the term would be
+    /// a constant 1, undefined at C = 0) and C1 > 0.
     pub fn bounds(&self, x: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let inf = f64::INFINITY;
         let max_x = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -120,7 +126,12 @@ impl Law {
             LawKind::ShiftedPower => vec![(0.0, inf), (cmax_low, inf), (0.0, inf)],
             // the exponential law is defined for any rate; growth is not excluded
             LawKind::Exp => vec![(-inf, inf)],
-            LawKind::Eq17 => vec![(cmax_low, inf), (0.0, inf), (1e-12, inf), (-inf, inf)],
+            LawKind::Eq17 => vec![
+                (cmax_low, inf),
+                (EQ17_MIN_EXPONENT, inf),
+                (1e-12, inf),
+                (EQ17_MIN_EXPONENT, inf),
+            ],
         };
         let mut lower = Vec::new();
         let mut upper = Vec::new();
@@ -162,7 +173,7 @@ impl Law {
                 }
                 out.push(-slope);
             }
-            LawKind::Power | LawKind::ShiftedPower | LawKind::Eq17 => {
+            LawKind::Power | LawKind::ShiftedPower => {
                 let (cmax, ln_a, m) = power_start(&pts, max_x, fixed_ln_y0);
                 match self.kind {
                     LawKind::ShiftedPower => {
@@ -171,17 +182,11 @@ impl Law {
                     _ if self.has_y0() => out.push(ln_a.exp()),
                     _ => {}
                 }
-                if self.kind == LawKind::Eq17 {
-                    let (ln_a, cmax, m, c1, n) = eq17_start(&pts, max_x, fixed_ln_y0);
-                    if self.has_y0() {
-                        out[0] = ln_a.exp();
-                    }
-                    out.extend_from_slice(&[cmax, m.max(0.0), c1, n]);
-                } else {
-                    out.push(cmax);
-                    out.push(m.max(0.0));
-                }
+                out.push(cmax);
+                out.push(m.max(0.0));
             }
+            // the best of the candidate starts, already inside the box
+            LawKind::Eq17 => return self.starts(x, y).swap_remove(0),
         }
         // keep the start strictly inside the box
         let (lower, upper) = self.bounds(x);
@@ -198,7 +203,9 @@ impl Law {
         out
     }
 
-    /// Fits this law with its own bounds and automatic start.
+    /// Fits this law with its own bounds and automatic start. Eq. 17 has separate local
+    /// minima, so it is fitted from each of its candidate starts and the least residual
+    /// wins (the first on a tie).
     pub fn fit(
         &self,
         x: &[f64],
@@ -206,8 +213,59 @@ impl Law {
         sigma: Option<&[f64]>,
         options: &FitOptions,
     ) -> Result<FitReport, FitError> {
-        let start = self.start(x, y);
-        self.fit_from(x, y, sigma, &start, options)
+        let mut best: Option<FitReport> = None;
+        let mut first_error = None;
+        for start in self.starts(x, y) {
+            match self.fit_from(x, y, sigma, &start, options) {
+                Ok(r) => {
+                    if best.as_ref().is_none_or(|b| r.rss < b.rss) {
+                        best = Some(r);
+                    }
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        match (best, first_error) {
+            (Some(r), _) => Ok(r),
+            (None, Some(e)) => Err(e),
+            (None, None) => Err(FitError::Invalid("no starting point for the fit".into())),
+        }
+    }
+
+    /// The candidate starts of [`Law::fit`]: [`Law::start`] alone, or for Eq. 17 the refined
+    /// minima of its linearised search (see `eq17_starts`), each inside the box.
+    pub fn starts(&self, x: &[f64], y: &[f64]) -> Vec<Vec<f64>> {
+        if self.kind != LawKind::Eq17 {
+            return vec![self.start(x, y)];
+        }
+        let raw: Vec<(f64, f64)> = x
+            .iter()
+            .zip(y)
+            .filter(|(a, b)| a.is_finite() && b.is_finite() && **a >= 0.0)
+            .map(|(&a, &b)| (a, b))
+            .collect();
+        let max_x = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let fixed_y0 = (!self.has_y0()).then_some(self.y0);
+        let (lower, upper) = self.bounds(x);
+        eq17_starts(&raw, max_x, fixed_y0)
+            .into_iter()
+            .map(|[y0, cmax, m, c1, n]| {
+                let mut p = Vec::with_capacity(5);
+                if self.has_y0() {
+                    p.push(y0);
+                }
+                p.extend_from_slice(&[cmax, m, c1, n]);
+                for j in 0..p.len() {
+                    if !p[j].is_finite() {
+                        p[j] = 1.0;
+                    }
+                    p[j] = p[j].clamp(lower[j], upper[j]);
+                }
+                p
+            })
+            .collect()
     }
 
     /// Fits this law from a given start; bounds in `options` override the law's own when
@@ -278,41 +336,192 @@ fn linear_fit(
     }
 }
 
-/// (ln y0, Cmax, m, C1, n) for Eq. 17: for each (C1, n) on a grid, ln y + n ln(1 + C/C1)
-/// is the linearised power law, so the power start applies; the grid point with the least
-/// log-space residual wins. Why a grid: (Cmax, m) and (C1, n) bend the curve alike over
-/// the usual porosity range, and a single guess for the denominator often starts the
-/// iteration in the wrong valley.
-fn eq17_start(
-    pts: &[(f64, f64)],
-    max_x: f64,
-    fixed_ln_y0: Option<f64>,
-) -> (f64, f64, f64, f64, f64) {
+/// The smallest exponent m or n of Eq. 17 (a positive floor: at 0 the term (C/c)^0 would be
+/// 1 at every C but undefined at C = 0).
+const EQ17_MIN_EXPONENT: f64 = 1e-6;
+
+/// Candidate starts (y0, Cmax, m, C1, n) for Eq. 17, best first.
+///
+/// At fixed exponents (m, n) the law is linear in two coefficients: y (1 + β C^n) =
+/// y0 (1 − α C^m) with α = Cmax^−m, β = C1^−n gives y = y0 − (y0 α) C^m − β (y C^n), a linear
+/// least-squares problem in (y0, y0 α, β) (in (y0 α, β) when y0 is fixed). Its residual is
+/// the fit's residual times (1 + β C^n), so it is reweighted by 1/(1 + β C^n)² from the
+/// previous solve (three passes), which makes it the fit's own least squares at the fixed
+/// point. Only α, β > 0 (a real Cmax and C1) are admissible. The exponents are searched on a
+/// geometric grid (61 × 61 over 0.2–12); the residual's valley is narrow and curved and the
+/// problem has separate local minima (two grid points of different valleys can be within 10 %
+/// of each other; a 25 × 25 grid missed the true basin in 1 of about 50 noise-free draws), so
+/// the eight best local minima of the grid are each refined by a pattern search (moves on a
+/// 3 × 3 stencil until none improves, then half the spacing, down to 2^−12 of the grid) and all
+/// eight are returned: [`Law::fit`] runs Levenberg–Marquardt from each and keeps the best. Why
+/// not ln y as for the power laws: 1 − (C/Cmax)^m has no logarithmic linearisation.
+fn eq17_starts(pts: &[(f64, f64)], max_x: f64, fixed_y0: Option<f64>) -> Vec<[f64; 5]> {
     let base = if max_x > 0.0 { max_x } else { 1.0 };
-    let mut best = (f64::INFINITY, 0.0, 2.0 * base, 1.0, base, 0.5);
-    for i in 0..13 {
-        // C1 from base/20 to 20·base, geometric
-        let c1 = base * 10f64.powf(-1.3 + 0.2167 * i as f64);
-        for &n in &[0.25, 0.5, 1.0, 1.5, 2.0, 3.0] {
-            let shifted: Vec<(f64, f64)> = pts
-                .iter()
-                .map(|&(c, v)| (c, v + n * (1.0 + c / c1).ln()))
-                .collect();
-            let (cmax, a, m) = power_start(&shifted, max_x, fixed_ln_y0);
-            if m < 0.0 {
-                continue;
+    let rows: Vec<(f64, f64)> = pts
+        .iter()
+        .copied()
+        .filter(|&(c, _)| c > 0.0 || fixed_y0.is_none())
+        .collect();
+    // (rss, y0, α, β) at exponents (m, n) in the scaled porosity C/base; None when inadmissible
+    let solve = |m: f64, n: f64| -> Option<(f64, f64, f64, f64)> {
+        let mut beta_prev = 0.0;
+        let mut out = None;
+        for _ in 0..3 {
+            let mut a = [[0.0; 3]; 3];
+            let mut r = [0.0; 3];
+            for &(c, y) in &rows {
+                let (cm, cn) = scaled_powers(c / base, m, n);
+                let w = 1.0 / (1.0 + beta_prev * cn).powi(2);
+                // columns: 1 → y0, −C^m → y0 α, −y C^n → β; y0 known: move it to the left
+                let (col, v) = match fixed_y0 {
+                    Some(y0) => ([0.0, -cm, -y * cn], y - y0),
+                    None => ([1.0, -cm, -y * cn], y),
+                };
+                for i in 0..3 {
+                    r[i] += w * col[i] * v;
+                    for j in 0..3 {
+                        a[i][j] += w * col[i] * col[j];
+                    }
+                }
             }
-            let g = |c: f64| (1.0 - c / cmax).ln();
-            let rss: f64 = shifted
-                .iter()
-                .map(|&(c, v)| (v - a - m * g(c)).powi(2))
-                .sum();
-            if rss < best.0 {
-                best = (rss, a, cmax, m, c1, n);
+            let (y0, ya, beta) = match fixed_y0 {
+                Some(y0) => {
+                    a[0][0] = 1.0; // the y0 row is empty: pin its unknown to 0
+                    let sol = solve3(a, r)?;
+                    (y0, sol[1], sol[2])
+                }
+                None => {
+                    let sol = solve3(a, r)?;
+                    (sol[0], sol[1], sol[2])
+                }
+            };
+            if !(y0 > 0.0 && ya > 0.0 && beta > 0.0) {
+                return None;
+            }
+            beta_prev = beta;
+            out = Some((y0, ya / y0, beta));
+        }
+        let (y0, alpha, beta) = out?;
+        let rss: f64 = rows
+            .iter()
+            .map(|&(c, y)| {
+                let (cm, cn) = scaled_powers(c / base, m, n);
+                (y - y0 * (1.0 - alpha * cm) / (1.0 + beta * cn)).powi(2)
+            })
+            .sum();
+        rss.is_finite().then_some((rss, y0, alpha, beta))
+    };
+    let (lo, hi) = (0.2f64.ln(), 12f64.ln());
+    let steps = 60;
+    let grid_spacing = (hi - lo) / steps as f64;
+    // (ln m, ln n, rss, (rss, y0, α, β))
+    type Point = (f64, f64, f64, (f64, f64, f64, f64));
+    let side = steps + 1;
+    let cells: Vec<Option<Point>> = (0..side * side)
+        .map(|k| {
+            let (i, j) = (k / side, k % side);
+            let (lm, ln_) = (lo + grid_spacing * i as f64, lo + grid_spacing * j as f64);
+            solve(lm.exp(), ln_.exp()).map(|sol| (lm, ln_, sol.0, sol))
+        })
+        .collect();
+    // the grid's local minima (no admissible neighbour lower), one per basin
+    let mut grid: Vec<Point> = Vec::new();
+    for i in 0..side {
+        for j in 0..side {
+            let Some(p) = cells[i * side + j] else {
+                continue;
+            };
+            let lowest = (-1i64..=1).all(|di| {
+                (-1i64..=1).all(|dj| {
+                    let (a, b) = (i as i64 + di, j as i64 + dj);
+                    if a < 0 || b < 0 || a >= side as i64 || b >= side as i64 {
+                        return true;
+                    }
+                    cells[a as usize * side + b as usize].is_none_or(|q| q.2 >= p.2)
+                })
+            });
+            if lowest {
+                grid.push(p);
             }
         }
     }
-    (best.1, best.2, best.3, best.4, best.5)
+    grid.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let mut refined: Vec<Point> = Vec::new();
+    for &start in grid.iter().take(8) {
+        let mut here = start;
+        let mut spacing = grid_spacing;
+        for _ in 0..12 {
+            for _ in 0..16 {
+                let (cm, cn) = (here.0, here.1);
+                let mut moved = false;
+                for di in -1..=1 {
+                    for dj in -1..=1 {
+                        let (lm, ln_) = (cm + spacing * di as f64, cn + spacing * dj as f64);
+                        if let Some(sol) = solve(lm.exp(), ln_.exp())
+                            && sol.0 < here.2
+                        {
+                            here = (lm, ln_, sol.0, sol);
+                            moved = true;
+                        }
+                    }
+                }
+                if !moved {
+                    break;
+                }
+            }
+            spacing *= 0.5;
+        }
+        refined.push(here);
+    }
+    refined.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let cmax_low = cmax_floor(max_x) * (1.0 + 1e-6);
+    let mut out: Vec<[f64; 5]> = refined
+        .iter()
+        .map(|&(lm, ln_, _, (_, y0, alpha, beta))| {
+            let (m, n) = (lm.exp(), ln_.exp());
+            // α = (base/Cmax)^m and β = (base/C1)^n in the scaled variable C/base
+            let cmax = (base * alpha.powf(-1.0 / m)).max(cmax_low);
+            let c1 = base * beta.powf(-1.0 / n);
+            [y0, cmax, m, c1, n]
+        })
+        .collect();
+    if out.is_empty() {
+        // no admissible grid point: a neutral start inside the box
+        out.push([fixed_y0.unwrap_or(1.0), 2.0 * base, 2.0, base, 1.0]);
+    }
+    out
+}
+
+/// (s^m, s^n) for a scaled porosity s ≥ 0 (0 at s = 0).
+fn scaled_powers(s: f64, m: f64, n: f64) -> (f64, f64) {
+    if s > 0.0 {
+        (s.powf(m), s.powf(n))
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// The solution of a 3 × 3 symmetric system by Cramer's rule (None when singular).
+fn solve3(a: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
+    let det3 = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det3(a);
+    let scale: f64 = a.iter().flatten().map(|v| v.abs()).fold(0.0, f64::max);
+    if d.abs() <= 1e-14 * scale.powi(3) {
+        return None;
+    }
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut m = a;
+        for i in 0..3 {
+            m[i][k] = r[i];
+        }
+        *o = det3(m) / d;
+    }
+    Some(out)
 }
 
 /// (Cmax, ln prefactor, m) minimising the log-space residual of the linearised power law.
@@ -356,6 +565,16 @@ fn power_start(pts: &[(f64, f64)], max_x: f64, fixed_ln_y0: Option<f64>) -> (f64
     (base * (1.0 + 10f64.powf(u)), a, m)
 }
 
+/// (C/Cmax)^m and (C/C1)^n of Eq. 17 (both 0 at C = 0).
+#[inline]
+fn eq17_terms(c: f64, q: &[f64]) -> (f64, f64) {
+    if c > 0.0 {
+        ((c / q[0]).powf(q[1]), (c / q[2]).powf(q[3]))
+    } else {
+        (0.0, 0.0)
+    }
+}
+
 impl Model for Law {
     fn param_names(&self) -> Vec<String> {
         let mut names: Vec<&str> = Vec::new();
@@ -377,7 +596,10 @@ impl Model for Law {
             LawKind::Power => y0 * (1.0 - c / q[0]).powf(q[1]),
             LawKind::ShiftedPower => y0 * q[0] * (1.0 - c / q[1]).powf(q[2]),
             LawKind::Exp => y0 * (-q[0] * c).exp(),
-            LawKind::Eq17 => y0 * (1.0 - c / q[0]).powf(q[1]) / (1.0 + c / q[2]).powf(q[3]),
+            LawKind::Eq17 => {
+                let (a, b) = eq17_terms(c, q);
+                y0 * (1.0 - a) / (1.0 + b)
+            }
         }
     }
 
@@ -413,18 +635,21 @@ impl Model for Law {
                 g[off] = -c * y0 * e;
             }
             LawKind::Eq17 => {
+                // a = (C/Cmax)^m, b = (C/C1)^n; ∂a/∂Cmax = −m a/Cmax, ∂a/∂m = a ln(C/Cmax),
+                // ∂b/∂C1 = −n b/C1, ∂b/∂n = b ln(C/C1); a ln(·) → 0 as C → 0 (written as 0)
                 let (cmax, m, c1, n) = (q[0], q[1], q[2], q[3]);
-                let b = 1.0 - c / cmax;
-                let d = 1.0 + c / c1;
-                let shape = b.powf(m) / d.powf(n);
-                let y = y0 * shape;
+                let (a, b) = eq17_terms(c, q);
+                let num = 1.0 - a;
+                let den = 1.0 + b;
                 if off == 1 {
-                    g[0] = shape;
+                    g[0] = num / den;
                 }
-                g[off] = y * m * (c / (cmax * cmax)) / b;
-                g[off + 1] = y * b.ln();
-                g[off + 2] = y * n * (c / (c1 * c1)) / d;
-                g[off + 3] = -y * d.ln();
+                let a_ln = if c > 0.0 { a * (c / cmax).ln() } else { 0.0 };
+                let b_ln = if c > 0.0 { b * (c / c1).ln() } else { 0.0 };
+                g[off] = y0 * m * a / (cmax * den);
+                g[off + 1] = -y0 * a_ln / den;
+                g[off + 2] = y0 * num * n * b / (c1 * den * den);
+                g[off + 3] = -y0 * num * b_ln / (den * den);
             }
         }
         // at C = 0 with b = 1 the quotients above are 0/1, never 0/0; any NaN is real
@@ -493,6 +718,20 @@ mod tests {
             Law::with_fitted_y0(LawKind::ShiftedPower),
             Err(FitError::Invalid(_))
         ));
+    }
+
+    /// The paper's Eq. 17 parameters (Fig. 10b: Cmax 0.3481, m 4.8947, C1 0.4018, n 0.6903)
+    /// give σ/σ0 = 0.81 / 0.72 / 0.58 / 0.47 at C = 0.05 / 0.1 / 0.2 / 0.25 (two decimals, so
+    /// the tolerance is half a unit of the last digit).
+    #[test]
+    fn eq17_with_the_paper_parameters() {
+        let law = Law::normalised(LawKind::Eq17);
+        let p = [0.3481, 4.8947, 0.4018, 0.6903];
+        for (c, expect) in [(0.05, 0.81), (0.1, 0.72), (0.2, 0.58), (0.25, 0.47)] {
+            let v = law.value(c, &p);
+            assert!((v - expect).abs() <= 0.005, "C = {c}: {v} vs {expect}");
+        }
+        assert_eq!(law.value(0.0, &p), 1.0);
     }
 
     #[test]

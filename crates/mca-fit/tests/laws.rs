@@ -147,6 +147,34 @@ fn eq17() {
     );
 }
 
+/// The paper's Fig. 10b fit (Cmax 0.3481, m 4.8947, C1 0.4018, n 0.6903) over its own range
+/// 0 ≤ C ≤ 0.25: noise-free data are recovered to 1e-4 relative from the automatic start
+/// (the zero-residual minimum is exact; 1e-4 leaves room for the weakly determined n and C1,
+/// whose correlation over so short a range is near 1).
+#[test]
+fn eq17_paper_parameters_are_recovered_over_the_paper_range() {
+    let law = Law::normalised(LawKind::Eq17);
+    let truth = [0.3481, 4.8947, 0.4018, 0.6903];
+    for points in [11, 26] {
+        let x: Vec<f64> = (0..points)
+            .map(|i| 0.25 * i as f64 / (points - 1) as f64)
+            .collect();
+        let y: Vec<f64> = x.iter().map(|&c| law.value(c, &truth)).collect();
+        let r = law.fit(&x, &y, None, &FitOptions::default()).unwrap();
+        for j in 0..4 {
+            let rel = ((r.params[j] - truth[j]) / truth[j]).abs();
+            assert!(
+                rel <= 1e-4,
+                "{points} points, {}: {} vs {} ({:?})",
+                r.names[j],
+                r.params[j],
+                truth[j],
+                r.reason
+            );
+        }
+    }
+}
+
 /// Noise-free data: the fit from the automatic start must reach the generating
 /// parameters to 1e-8 relative (the zero-residual minimum converges quadratically, so
 /// only the stopping tolerances, ~1e-15, limit it).
@@ -195,7 +223,7 @@ proptest! {
     }
 
     #[test]
-    fn eq17_noise_free(cmax in 0.5f64..1.0, m in 1.0f64..3.0, c1 in 0.2f64..1.0, n in 0.5f64..2.0) {
+    fn eq17_noise_free(cmax in 0.5f64..1.0, m in 1.0f64..6.0, c1 in 0.2f64..1.0, n in 0.5f64..2.0) {
         exact(Law::normalised(LawKind::Eq17), &[cmax, m, c1, n])?;
     }
 }
@@ -260,4 +288,20 @@ fn change_point_without_a_break_shows_a_small_f() {
     // F with (4, 40) degrees of freedom: even maximised over ~35 splits it stays far
     // below the ~440 that the real break of the previous test produces
     assert!(r.f_statistic < 6.0, "F = {}", r.f_statistic);
+}
+
+/// A draw the proptest once found (Cmax at the bottom of its range, just above the data): a
+/// 25 × 25 exponent grid missed its basin and the fit stopped at a local minimum, 4e-4 off.
+#[test]
+fn eq17_regression_cmax_near_the_data() {
+    exact(
+        Law::normalised(LawKind::Eq17),
+        &[
+            0.5,
+            1.8846636105096866,
+            0.8786817374500259,
+            1.3285222330988844,
+        ],
+    )
+    .unwrap();
 }

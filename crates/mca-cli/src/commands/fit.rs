@@ -252,7 +252,7 @@ fn law_label(law: &Law) -> String {
         LawKind::Power => "Eq. 15: y = y0 (1 - C/Cmax)^m",
         LawKind::ShiftedPower => "Eq. 16: y = y0 EP (1 - C/Cmax)^m",
         LawKind::Exp => "y = y0 exp(-m C)",
-        LawKind::Eq17 => "Eq. 17: y = y0 (1 - C/Cmax)^m / (1 + C/C1)^n",
+        LawKind::Eq17 => "Eq. 17: y = y0 (1 - (C/Cmax)^m) / (1 + (C/C1)^n)",
     };
     let y0 = if law.fit_y0 {
         String::new()

@@ -210,6 +210,7 @@ pub fn static_summary_json(
         "e_eff_rel": finite_or_null(r.e_eff_pa / resolved.material.young_modulus_pa),
         "strength_pa": Value::Null,
         "strain_at_peak": Value::Null,
+        "peak_passed": Value::Null,
         "applied_strain": resolved.static_params.strain,
         "static_method": r.method,
         "iterations": r.iterations,
@@ -226,6 +227,7 @@ pub fn static_summary_json(
         "threads": r.threads,
         "seed": r.seed,
         "surface_rule": r.surface_rule,
+        "rotation_law": r.rotation_law,
         "sample": sample_json(sample),
         "scene_source": scene.source,
         "scene": serde_json::to_value(&scene.table).unwrap_or(Value::Null),
@@ -493,6 +495,7 @@ pub fn summary_json(
         "quasi_static": s.max_kinetic_ratio.is_nan() || s.max_kinetic_ratio < QUASI_STATIC_KINETIC_RATIO,
         "strength_pa": finite_or_null(s.strength_pa),
         "strain_at_peak": finite_or_null(s.strain_at_peak),
+        "peak_passed": s.peak_passed,
         "strain_at_first_break": finite_or_null(s.strain_at_first_break),
         "final_strain": finite_or_null(s.final_strain),
         "broken_pairs": s.broken_pairs,
@@ -511,6 +514,13 @@ pub fn summary_json(
         "threads": s.threads,
         "seed": s.seed,
         "surface_rule": s.surface_rule,
+        "rotation_law": s.rotation_law,
+        // JSON has no infinity: an uncapped friction is written as the scene writes it
+        "friction": if resolved.engine.friction.is_finite() {
+            json!(resolved.engine.friction)
+        } else {
+            json!("inf")
+        },
         "predictor": s.predictor,
         "memory_bytes_per_automaton": s.memory_bytes_per_automaton,
         "diagram_rows": diagram_rows,
@@ -565,6 +575,12 @@ fn print_summary(report: &RunReport, out: &Path) {
         s.strength_pa / 1e6,
         100.0 * s.strain_at_peak
     );
+    if !s.peak_passed && s.strength_pa.is_finite() {
+        println!(
+            "  WARNING              the run ended at {:.3} % strain without passing its peak: the strength is the stress where it stopped, a lower bound only; raise loading.max_strain",
+            100.0 * s.final_strain
+        );
+    }
     println!("  broken pairs         {}", s.broken_pairs);
     println!(
         "  dt                   {:.3e} s ({} R/c_p); {:.3e} automaton-steps/s on {} thread(s)",

@@ -18,9 +18,13 @@ impl CoulombContact {
         r_new.min(r_c) - r_old.min(r_c)
     }
 
-    /// Caps τ and μ of a compressed broken pair (`sigma` ≤ 0).
+    /// Caps τ and μ of a compressed broken pair (`sigma` ≤ 0). An infinite friction caps
+    /// nothing (written out, so that ∞ · 0 at σ = 0 never reaches a comparison).
     #[inline(always)]
     pub fn cap(&self, sigma: f64, tau: [f64; 3], mu: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+        if self.friction == f64::INFINITY {
+            return (tau, mu);
+        }
         let limit = self.friction * sigma.abs();
         let t2 = dot(tau, tau);
         let tau = if t2 > limit * limit {

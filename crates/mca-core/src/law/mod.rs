@@ -14,5 +14,5 @@ pub mod shear;
 
 pub use contact::CoulombContact;
 pub use normal::NormalLaw;
-pub use rotation::RotationLaw;
+pub use rotation::{RotationLaw, RotationLawKind};
 pub use shear::{Rotation, ShearLaw, rotate};

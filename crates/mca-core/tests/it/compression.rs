@@ -206,3 +206,41 @@ fn strength_runs_stop_soon_after_the_peak_with_the_same_strength() {
         full.summary.steps
     );
 }
+
+/// A run cut by `max_strain` on its rising branch reports its last stress as the "strength",
+/// which is only a lower bound: `peak_passed` says so. The same brick loaded on to fracture
+/// and past the peak has `peak_passed` and a higher strength.
+#[test]
+fn a_run_cut_before_its_peak_is_flagged() {
+    let material = Material::zro2(2.0e9);
+    let sample = fcc(5.0, 7.5, 0.1, 2);
+    let run = |max_strain: f64| {
+        let scene = CompressionScene {
+            velocity_m_s: 2.0,
+            max_strain,
+            ..CompressionScene::default()
+        };
+        let r = run_compression(
+            &sample,
+            &material,
+            &EngineParams::default(),
+            &scene,
+            &mut NoObserver,
+        )
+        .unwrap();
+        assert!(r.complete && r.error.is_none(), "{:?}", r.error);
+        r
+    };
+    // 0.5 % strain is far below the first break of this brick (about 2 %)
+    let cut = run(0.005);
+    assert_eq!(cut.stop, StopReason::MaxStrain);
+    assert!(!cut.summary.peak_passed);
+    let full = run(0.08);
+    assert!(
+        matches!(full.stop, StopReason::PastPeak | StopReason::StressDrop),
+        "{:?}",
+        full.stop
+    );
+    assert!(full.summary.peak_passed);
+    assert!(full.summary.strength_pa > 2.0 * cut.summary.strength_pa);
+}

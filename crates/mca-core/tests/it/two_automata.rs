@@ -1,6 +1,6 @@
-//! Two automata against the closed forms of mca-model.md §2–4.
+//! Two automata against the closed forms of docs/model.md (normal, shear and rotation laws).
 
-use mca_core::{EngineParams, Material, Simulation, SurfaceRule};
+use mca_core::{EngineParams, Material, RotationLawKind, Simulation, SurfaceRule};
 
 use crate::helpers::custom;
 
@@ -105,48 +105,134 @@ fn shear_matches_closed_form() {
     }
 }
 
-/// Twisting j about n by Δθ: no shear, a moment μ = (G/2) q_ji Δθ (§4) acting on i, −μ on j.
-#[test]
-fn torsion_moment_matches_closed_form() {
-    let m = Material::zro2(f64::INFINITY);
-    let mut sim = pair_sim(&m, [0.0, 0.0, 1.0]);
-    let dt = sim.dt_s();
-    let dtheta = 1e-6;
-    sim.state_mut().automata.angular_velocity[1] = [0.0, 0.0, dtheta / dt];
-    sim.step().unwrap();
-    let st = sim.state();
-    let g = m.shear_modulus();
-    let mu = st.pairs.moment[0];
-    let expect = 0.5 * g * 0.5 * D * dtheta;
-    assert!(
-        (mu[2] - expect).abs() < 1e-9 * expect,
-        "μ = {mu:?} vs {expect}"
-    );
-    assert!(helpers_norm(st.pairs.shear_stress[0]) < 1e-9 * g * dtheta);
-    let s0 = st.contact_area0;
-    assert!((st.automata.torque[0][2] - s0 * expect).abs() < 1e-9 * s0 * expect);
-    assert!((st.automata.torque[1][2] + s0 * expect).abs() < 1e-9 * s0 * expect);
+/// The two materials the rotation-law tests use: ZrO2 and a stiffer, less compressible one, so
+/// that the law's coefficient is checked at two shear moduli.
+fn two_materials() -> [Material; 2] {
+    [
+        Material::zro2(f64::INFINITY),
+        Material {
+            young_modulus_pa: 210e9,
+            poisson_ratio: 0.22,
+            density_kg_m3: 3200.0,
+            strength_pa: f64::INFINITY,
+        },
+    ]
 }
 
-/// Bending j about an axis ⊥ n: the contact point of j moves, τ = 2G (−q_ji Δθ × n)/r.
+/// The specific stiffness of each law for one material, written from the formulas of
+/// docs/model.md (not from the engine): Eq. 14 read as G_i + G_j = 2G, the reference code's
+/// harmonic mean G_iG_j/(G_i + G_j) = G/2.
+fn expected_rotation_stiffness(kind: RotationLawKind, g: f64) -> f64 {
+    match kind {
+        RotationLawKind::PaperEq14 => g + g,
+        RotationLawKind::HarmonicMean => g * g / (g + g),
+    }
+}
+
+fn pair_sim_with(material: &Material, n: [f64; 3], kind: RotationLawKind) -> Simulation {
+    let s = custom(vec![[0.0; 3], [D * n[0], D * n[1], D * n[2]]], &[(0, 1)]);
+    let params = EngineParams {
+        surface_rule: SurfaceRule::Plain,
+        rotation_law: kind,
+        ..EngineParams::default()
+    };
+    Simulation::new(&s, material, &params).unwrap()
+}
+
+/// Twisting j about n by Δθ: no shear, a moment μ = k q̄ Δθ (q̄ = r/2) acting on i, −μ on j,
+/// with k = 2G (Eq. 14) or G/2 (harmonic mean), for two materials.
+#[test]
+fn torsion_moment_matches_closed_form() {
+    for kind in RotationLawKind::ALL {
+        for m in two_materials() {
+            let mut sim = pair_sim_with(&m, [0.0, 0.0, 1.0], kind);
+            let dt = sim.dt_s();
+            let dtheta = 1e-6;
+            sim.state_mut().automata.angular_velocity[1] = [0.0, 0.0, dtheta / dt];
+            sim.step().unwrap();
+            let st = sim.state();
+            let g = m.shear_modulus();
+            let mu = st.pairs.moment[0];
+            let expect = expected_rotation_stiffness(kind, g) * 0.5 * D * dtheta;
+            // tolerance: Δθ = ω dt is exact up to the rounding of dtheta/dt·dt (1e-16)
+            assert!(
+                (mu[2] - expect).abs() < 1e-9 * expect,
+                "{}: μ = {mu:?} vs {expect}",
+                kind.name()
+            );
+            assert!(helpers_norm(st.pairs.shear_stress[0]) < 1e-9 * g * dtheta);
+            let s0 = st.contact_area0;
+            assert!((st.automata.torque[0][2] - s0 * expect).abs() < 1e-9 * s0 * expect);
+            assert!((st.automata.torque[1][2] + s0 * expect).abs() < 1e-9 * s0 * expect);
+        }
+    }
+}
+
+/// Eq. 14's law is four times the harmonic mean's for one material, whatever G: the factor the
+/// porous moduli respond to (docs/model.md).
+#[test]
+fn paper_rotation_law_is_four_times_the_harmonic_mean() {
+    for m in two_materials() {
+        let mut moments = Vec::new();
+        for kind in [RotationLawKind::PaperEq14, RotationLawKind::HarmonicMean] {
+            let mut sim = pair_sim_with(&m, [0.6, 0.8, 0.0], kind);
+            let dt = sim.dt_s();
+            sim.state_mut().automata.angular_velocity[0] = [0.0, 0.0, -1e-6 / dt];
+            sim.step().unwrap();
+            moments.push(sim.state().pairs.moment[0][2]);
+        }
+        assert!(
+            (moments[0] - 4.0 * moments[1]).abs() < 1e-9 * moments[0].abs(),
+            "{moments:?}"
+        );
+    }
+}
+
+/// The law's coefficient between two different materials: G_i + G_j and G_iG_j/(G_i + G_j).
+#[test]
+fn rotation_stiffness_of_two_different_materials() {
+    let [a, b] = two_materials();
+    let (g_i, g_j) = (a.shear_modulus(), b.shear_modulus());
+    let sum = RotationLawKind::PaperEq14.pair_stiffness(g_i, g_j);
+    let harmonic = RotationLawKind::HarmonicMean.pair_stiffness(g_i, g_j);
+    assert!((sum - (g_i + g_j)).abs() < 1e-12 * sum);
+    // 1/k = 1/G_i + 1/G_j: two rotational springs in series
+    assert!((1.0 / harmonic - (1.0 / g_i + 1.0 / g_j)).abs() < 1e-12 / harmonic);
+    // symmetric in i and j
+    assert_eq!(sum, RotationLawKind::PaperEq14.pair_stiffness(g_j, g_i));
+    assert_eq!(
+        harmonic,
+        RotationLawKind::HarmonicMean.pair_stiffness(g_j, g_i)
+    );
+}
+
+/// Bending j about an axis ⊥ n: the contact point of j moves, τ = 2G (−q_ji Δθ × n)/r, and the
+/// moment is the law's k q̄ Δθ.
 #[test]
 fn bending_rotation_shears_the_contact() {
-    let m = Material::zro2(f64::INFINITY);
-    let mut sim = pair_sim(&m, [1.0, 0.0, 0.0]);
-    let dt = sim.dt_s();
-    let dtheta = 1e-6;
-    sim.state_mut().automata.angular_velocity[1] = [0.0, 0.0, dtheta / dt];
-    sim.step().unwrap();
-    let st = sim.state();
-    let g = m.shear_modulus();
-    // −q Δθ e_z × e_x = −q Δθ e_y; τ = 2G/r · that, q = r/2 → −G Δθ e_y
-    let tau = st.pairs.shear_stress[0];
-    assert!(
-        (tau[1] + g * dtheta).abs() < 1e-9 * g * dtheta,
-        "τ = {tau:?}"
-    );
-    let mu = st.pairs.moment[0];
-    assert!((mu[2] - 0.25 * g * D * dtheta).abs() < 1e-9 * g * D * dtheta);
+    for kind in RotationLawKind::ALL {
+        let m = Material::zro2(f64::INFINITY);
+        let mut sim = pair_sim_with(&m, [1.0, 0.0, 0.0], kind);
+        let dt = sim.dt_s();
+        let dtheta = 1e-6;
+        sim.state_mut().automata.angular_velocity[1] = [0.0, 0.0, dtheta / dt];
+        sim.step().unwrap();
+        let st = sim.state();
+        let g = m.shear_modulus();
+        // −q Δθ e_z × e_x = −q Δθ e_y; τ = 2G/r · that, q = r/2 → −G Δθ e_y (no law dependence)
+        let tau = st.pairs.shear_stress[0];
+        assert!(
+            (tau[1] + g * dtheta).abs() < 1e-9 * g * dtheta,
+            "τ = {tau:?}"
+        );
+        let mu = st.pairs.moment[0];
+        let expect = expected_rotation_stiffness(kind, g) * 0.5 * D * dtheta;
+        assert!(
+            (mu[2] - expect).abs() < 1e-9 * expect,
+            "{}: μ = {mu:?}",
+            kind.name()
+        );
+    }
 }
 
 fn helpers_norm(v: [f64; 3]) -> f64 {

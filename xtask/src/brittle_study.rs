@@ -1,0 +1,370 @@
+//! `cargo xtask brittle-study [--preset quick|smoke]`: what shapes the post-peak branch of the
+//! loading diagram. For porous bricks loaded to fracture it varies one model choice at a time
+//! against a stated baseline (the broken-pair friction μ_f, whether broken pairs keep their full
+//! shear and moment resistance in compression, the loading velocity, the relative-rotation law,
+//! the brick size) and reports the strength, the strain at the peak and the strain the diagram
+//! needs after its peak to fall below half the peak (the paper's "sharp drop" for C ≤ 30 %).
+//! The quick preset writes `docs/brittle-diagrams.md`; the smoke preset (a seconds-long
+//! variant, run by `cargo test -p xtask`) only `target/repro/brittle-study/report.md`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::Result;
+use mca_cli::scene::Scene;
+use mca_cli::sweep::{RunSpec, SweepOptions, run_sweep};
+use serde_json::Value;
+
+use crate::common;
+use crate::plot::{Figure, PALETTE, Series, save};
+
+/// One model choice varied against the baseline.
+struct Variant {
+    key: &'static str,
+    label: &'static str,
+    sets: &'static [&'static str],
+    /// Overrides of the brick size (base, height) for this variant.
+    size: Option<(f64, f64)>,
+    /// The porosities of this variant, when not all of the preset's.
+    only: Option<&'static [f64]>,
+}
+
+/// The baseline: the Eq. 14 rotation law with the reference code's μ_f = 0.3, at the trade-off
+/// study's recommended 2 m/s; each variant changes one thing.
+const VARIANTS: &[Variant] = &[
+    Variant {
+        key: "baseline",
+        label: "baseline: Eq. 14 rotation law, μ_f = 0.3 (the reference code's), 2 m/s",
+        sets: &[],
+        size: None,
+        only: None,
+    },
+    Variant {
+        key: "mu0",
+        label: "μ_f = 0 (the default: broken pairs carry no shear and no moment)",
+        sets: &["engine.friction=0"],
+        size: None,
+        only: None,
+    },
+    Variant {
+        key: "mu06",
+        label: "μ_f = 0.6",
+        sets: &["engine.friction=0.6"],
+        size: None,
+        only: None,
+    },
+    Variant {
+        key: "muinf",
+        label: "μ_f = ∞ (broken pairs keep full shear and moment resistance in compression)",
+        sets: &["engine.friction=inf"],
+        size: None,
+        only: None,
+    },
+    Variant {
+        key: "v05",
+        label: "0.5 m/s",
+        sets: &["loading.velocity_m_s=0.5"],
+        size: None,
+        only: None,
+    },
+    Variant {
+        key: "harmonic",
+        label: "harmonic-mean rotation law",
+        sets: &["engine.rotation_law=harmonic-mean"],
+        size: None,
+        only: None,
+    },
+    Variant {
+        key: "before",
+        label: "the former defaults: harmonic-mean law, μ_f = 0.3, 0.5 m/s",
+        sets: &[
+            "engine.rotation_law=harmonic-mean",
+            "loading.velocity_m_s=0.5",
+        ],
+        size: None,
+        only: None,
+    },
+    Variant {
+        key: "base20",
+        label: "base 20 (the paper's size below 15 %)",
+        sets: &[],
+        size: Some((20.0, 30.0)),
+        only: None,
+    },
+    Variant {
+        key: "base20mu0",
+        label: "base 20, μ_f = 0 (the defaults at the paper's size)",
+        sets: &["engine.friction=0"],
+        size: Some((20.0, 30.0)),
+        only: None,
+    },
+    Variant {
+        key: "base20v05",
+        label: "base 20, μ_f = 0, 0.5 m/s (the velocity check of the Fig. 10 subset)",
+        sets: &["engine.friction=0", "loading.velocity_m_s=0.5"],
+        size: Some((20.0, 30.0)),
+        only: Some(&[0.1]),
+    },
+];
+
+/// The study's brick, porosities and seeds per preset: (base, height, porosities, seeds,
+/// variants used).
+type Plan = (f64, f64, Vec<f64>, Vec<u64>, Vec<&'static Variant>);
+
+fn preset(name: &str) -> Result<Plan> {
+    match name {
+        "quick" => Ok((
+            10.0,
+            15.0,
+            vec![0.0, 0.1, 0.3, 0.5],
+            vec![1, 2],
+            VARIANTS.iter().collect(),
+        )),
+        "smoke" => Ok((
+            4.0,
+            6.0,
+            vec![0.0, 0.3],
+            vec![1],
+            VARIANTS
+                .iter()
+                .filter(|v| v.size.is_none())
+                .take(2)
+                .collect(),
+        )),
+        other => anyhow::bail!("--preset {other}: allowed values are \"quick\", \"smoke\""),
+    }
+}
+
+/// The scene every run starts from: ZrO2 with σc = 2 GPa, μ_f = 0.3 (the reference code's
+/// value, the study's baseline; the shipped scenes use 0), loaded at 2 m/s until the stress
+/// falls below 40 % of the peak (so the half-peak point
+/// is always inside the diagram) or 6 % strain.
+const BASE_SCENE: &str = r#"
+[sample]
+packing = "fcc"
+diameter_m = 1e-6
+base = 10
+height = 15
+porosity = 0
+seed = 1
+
+[material]
+young_modulus_pa = 80e9
+poisson_ratio = 0.3
+density_kg_m3 = 6000
+strength_pa = 2e9
+
+[loading]
+velocity_m_s = 2
+max_strain = 0.06
+stop_drop_fraction = 0.4
+stop_strain_past_peak = inf
+
+[engine]
+friction = 0.3
+"#;
+
+/// The variants whose seed-1 diagrams are drawn: the defaults after and before, at base 10,
+/// and the defaults at base 20.
+const PLOTTED: [&str; 3] = ["mu0", "before", "base20mu0"];
+
+/// The porosities a variant runs: its own restriction, else the preset's.
+fn porosities_of<'a>(v: &'a Variant, all: &'a [f64]) -> &'a [f64] {
+    v.only.unwrap_or(all)
+}
+
+/// One run's outcome.
+struct Outcome {
+    strength_pa: f64,
+    strain_at_peak: f64,
+    to_half: Option<f64>,
+    peak_passed: bool,
+    diagram: Vec<(f64, f64)>,
+}
+
+pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
+    let (base, height, porosities, seeds, variants) = preset(preset_name)?;
+    std::fs::create_dir_all(out)?;
+    let scene = Scene::parse(BASE_SCENE, "brittle-study".into())?;
+    let mut runs = Vec::new();
+    for v in &variants {
+        let (b, h) = v.size.unwrap_or((base, height));
+        for &c in porosities_of(v, &porosities) {
+            let seed_list: &[u64] = if c == 0.0 { &seeds[..1] } else { &seeds };
+            for &seed in seed_list {
+                let mut sets: Vec<String> = v.sets.iter().map(|s| s.to_string()).collect();
+                sets.extend([
+                    format!("sample.base={b}"),
+                    format!("sample.height={h}"),
+                    format!("sample.porosity={c}"),
+                    format!("sample.seed={seed}"),
+                ]);
+                runs.push(RunSpec {
+                    id: format!("{}_c{:03}_s{seed}", v.key, (c * 1000.0).round() as u32),
+                    sets,
+                });
+            }
+        }
+    }
+    let start = std::time::Instant::now();
+    let results = run_sweep(
+        &scene,
+        &runs,
+        out,
+        &SweepOptions {
+            parallel_runs: parallel,
+            threads_per_run: 1,
+            progress: true,
+        },
+    )?;
+    let wall = start.elapsed().as_secs_f64();
+    let missing: Vec<&str> = results
+        .iter()
+        .filter(|r| r["complete"] != true)
+        .filter_map(|r| r["run_id"].as_str())
+        .collect();
+    anyhow::ensure!(
+        missing.is_empty(),
+        "{} runs did not complete ({}); no report written (rerun to retry them)",
+        missing.len(),
+        missing.join(", ")
+    );
+    let mut outcome = std::collections::BTreeMap::new();
+    for r in results.iter().filter(|r| r["complete"] == true) {
+        let id = r["run_id"].as_str().unwrap_or_default().to_string();
+        let diagram = common::read_diagram(out, &id)?;
+        outcome.insert(
+            id,
+            Outcome {
+                strength_pa: r["strength_pa"].as_f64().unwrap_or(f64::NAN),
+                strain_at_peak: r["strain_at_peak"].as_f64().unwrap_or(f64::NAN),
+                to_half: common::strain_to_half_peak(&diagram),
+                peak_passed: r["peak_passed"] == Value::Bool(true),
+                diagram,
+            },
+        );
+    }
+
+    let mut md = String::new();
+    writeln!(
+        md,
+        "# What shapes the post-peak branch\n\n\
+         Generated by `cargo xtask brittle-study --preset {preset_name}` ({}). {}.\n\n\
+         Bricks of base {base} d (height {height} d) unless a row says otherwise, ZrO2 (E0 80 GPa, \
+         ν 0.3, σc 2 GPa), Mises criterion, loaded until the stress falls below 40 % of the peak or \
+         to 6 % strain; seeds {seeds:?} (one solid brick). One choice is changed at a time against \
+         the baseline. \"to half\" is the strain the diagram needs after its peak to fall below \
+         half the peak: the paper describes, for C ≤ 30 %, \"rapid propagation of the main crack \
+         and a sharp drop\", which we read as under 1 % strain; \"never\" means the run ended \
+         (40 % drop or 6 % strain) without it.\n",
+        common::provenance(),
+        common::cost_line(&results, wall)
+    )?;
+    writeln!(
+        md,
+        "| variant | C | strength (MPa), per seed | strain at peak (%) | to half (%) | peak not passed |\n| --- | --- | --- | --- | --- | --- |"
+    )?;
+    for v in &variants {
+        for &c in porosities_of(v, &porosities) {
+            let seed_list: &[u64] = if c == 0.0 { &seeds[..1] } else { &seeds };
+            let per: Vec<&Outcome> = seed_list
+                .iter()
+                .filter_map(|s| {
+                    outcome.get(&format!(
+                        "{}_c{:03}_s{s}",
+                        v.key,
+                        (c * 1000.0).round() as u32
+                    ))
+                })
+                .collect();
+            let join = |f: &dyn Fn(&Outcome) -> String| {
+                per.iter().map(|o| f(o)).collect::<Vec<_>>().join(" / ")
+            };
+            writeln!(
+                md,
+                "| {} | {c:.1} | {} | {} | {} | {} |",
+                v.label,
+                join(&|o| format!("{:.0}", o.strength_pa / 1e6)),
+                join(&|o| format!("{:.2}", 100.0 * o.strain_at_peak)),
+                join(&|o| o
+                    .to_half
+                    .map_or("never".into(), |d| format!("{:.2}", 100.0 * d))),
+                per.iter().filter(|o| !o.peak_passed).count()
+            )?;
+        }
+    }
+    // diagrams of seed 1, before and after
+    for key in PLOTTED {
+        let Some(v) = variants.iter().find(|v| v.key == key) else {
+            continue;
+        };
+        let mut series = Vec::new();
+        for (k, &c) in porosities.iter().enumerate() {
+            if let Some(o) = outcome.get(&format!("{key}_c{:03}_s1", (c * 1000.0).round() as u32)) {
+                series.push(Series::polyline(
+                    format!("C = {:.0} %", 100.0 * c),
+                    o.diagram
+                        .iter()
+                        .map(|&(e, s)| (100.0 * e, s / 1e6))
+                        .collect(),
+                    PALETTE[k % PALETTE.len()],
+                ));
+            }
+        }
+        save(
+            &Figure {
+                title: format!("loading diagrams, seed 1: {}", v.label),
+                x_label: "strain ε (%)".into(),
+                y_label: "stress σ (MPa)".into(),
+                series,
+            },
+            &out.join(format!("brittle_{key}")),
+        )?;
+        writeln!(md, "\n![{}](brittle_{key}.png)", v.label)?;
+    }
+    common::write_report(out, &md)?;
+    if preset_name == "quick" {
+        let docs = common::workspace_root().join("docs");
+        std::fs::create_dir_all(docs.join("img"))?;
+        let mut text = md.clone();
+        for key in PLOTTED {
+            let name = format!("brittle_{key}.png");
+            if out.join(&name).exists() {
+                std::fs::copy(out.join(&name), docs.join("img").join(&name))?;
+                text = text.replace(&format!("]({name})"), &format!("](img/{name})"));
+            }
+        }
+        std::fs::write(docs.join("brittle-diagrams.md"), text)?;
+        eprintln!("wrote docs/brittle-diagrams.md");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn strain_to_half_peak_reads_the_drop() {
+        let rows = [
+            (0.0, 0.0),
+            (0.01, 1.0),
+            (0.02, 2.0),
+            (0.025, 1.5),
+            (0.03, 0.9),
+        ];
+        let d = crate::common::strain_to_half_peak(&rows).unwrap();
+        assert!((d - 0.01).abs() < 1e-12, "{d}");
+        assert_eq!(crate::common::strain_to_half_peak(&rows[..4]), None);
+    }
+
+    #[test]
+    fn smoke_preset_writes_its_report() {
+        let out = std::env::temp_dir().join(format!("mca-xtask-brittle-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        super::run("smoke", &out, 2).unwrap();
+        let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+        for needle in ["baseline", "μ_f = 0 (the default", "to half"] {
+            assert!(md.contains(needle), "{needle} missing");
+        }
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
