@@ -25,11 +25,6 @@ const LAWS: &[&str] = &["paper-eq14", "harmonic-mean"];
 pub const DEFAULT_BASE: f64 = 20.0;
 pub const DEFAULT_SEEDS: &[u64] = &[1, 2];
 
-/// The paper's Eq. 15 for the modulus (Cmax 0.7213, m 1.9026).
-fn paper_eq15(c: f64) -> f64 {
-    (1.0 - c / 0.7213f64).powf(1.9026)
-}
-
 /// (E/E0, ν) of the static solve of one brick.
 fn modulus(
     root: &Path,
@@ -118,7 +113,7 @@ pub fn run(out: &Path, base: f64, seeds: &[u64], threads: usize) -> Result<()> {
     for (k, &c) in POROSITIES.iter().enumerate() {
         let (ep, np) = table[0].2[k];
         let (eh, nh) = table[1].2[k];
-        let paper = paper_eq15(c);
+        let paper = common::paper_modulus_eq15(c);
         writeln!(
             md,
             "| {c:.1} | {ep:.4} | {np:.4} | {eh:.4} | {nh:.4} | {paper:.4} | {:+.1} % | {:+.1} % |",

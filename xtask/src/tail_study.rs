@@ -45,11 +45,6 @@ fn plan(name: &str) -> Result<Plan> {
     }
 }
 
-/// The paper's Eq. 15 for the modulus (Cmax 0.7213, m 1.9026).
-fn paper_eq15(c: f64) -> f64 {
-    (1.0 - c / 0.7213f64).powf(1.9026)
-}
-
 fn resolved(base: f64, c: f64, seed: u64, extra: &[String]) -> Result<ResolvedRun> {
     let root = common::workspace_root();
     let mut scene = Scene::load(Some(&root.join("configs/solid-10um.toml")))?;
@@ -198,7 +193,7 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
         "## 1. Size convergence (static solver)\n\n| C | base (d) | E/E_solid | paper Eq. 15 | vs paper | load-free fragments (fraction of sites) |\n| --- | --- | --- | --- | --- | --- |"
     )?;
     for &(c, b, e, f) in &size_rows {
-        let p = paper_eq15(c);
+        let p = common::paper_modulus_eq15(c);
         writeln!(
             md,
             "| {c:.2} | {b} | {e:.4} | {p:.4} | {:+.1} % | {f:.4} |",
@@ -214,12 +209,12 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
         writeln!(
             md,
             "| {c:.2} | {kept:.4} | {open:.4} | {:.4} |",
-            paper_eq15(c)
+            common::paper_modulus_eq15(c)
         )?;
     }
     writeln!(
         md,
-        "\n## 3. and 4. Fragments and the strain window of E (explicit dynamics to fracture, base {}, seed 1, σc = 2 GPa, μ_f = 0.3, 2 m/s)\n\nE/E_solid from: the summary's window (before the first broken pair, the \"first linear part\"), a fixed window 0–0.5 % strain, and the secant at the peak; with load-free fragments removed (the default) or kept (`sample.remove_fragments = false`). The solid brick's E is taken the same way.\n\n| C | first break (%) | peak (%) | E, first linear part | E, 0–0.5 % | secant at peak | first linear part, fragments kept | paper Eq. 15 |\n| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "\n## 3. and 4. Fragments and the strain window of E (explicit dynamics to fracture, base {}, seed 1, σc = 2 GPa, μ_f = 0 as in the shipped scenes, 2 m/s)\n\nE/E_solid from: the summary's window (before the first broken pair, the \"first linear part\"), a fixed window 0–0.5 % strain, and the secant at the peak; with load-free fragments removed (the default) or kept (`sample.remove_fragments = false`). The solid brick's E is taken the same way.\n\n| C | first break (%) | peak (%) | E, first linear part | E, 0–0.5 % | secant at peak | first linear part, fragments kept | paper Eq. 15 |\n| --- | --- | --- | --- | --- | --- | --- | --- |",
         plan.explicit_base
     )?;
     for (c, removed, kept) in &explicit_rows {
@@ -232,7 +227,7 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
             removed[4] / solid_explicit[4],
             removed[3] / solid_explicit[3],
             kept[0] / solid_explicit[0],
-            paper_eq15(*c)
+            common::paper_modulus_eq15(*c)
         )?;
     }
     common::write_report(out, &md)?;
