@@ -316,7 +316,10 @@ impl ResolvedRun {
             && !matches!(engine.fracture, Fracture::None);
         if pairs_can_break && e.friction.is_none() {
             return Err(input_error(
-                "engine.friction is required when pairs can break (material.strength_pa finite,                  fracture.criterion not \"none\", explicit solver): the Coulomb coefficient μ_f                  of broken pairs in contact, >= 0. The paper gives no value; 0.3 is the MCA                  authors' public code's (docs/brittle-diagrams.md measures 0, 0.3, 0.6)",
+                "engine.friction is required when pairs can break (material.strength_pa finite, \
+                 fracture.criterion not \"none\", explicit solver): the Coulomb coefficient μ_f \
+                 of broken pairs in contact, >= 0 or inf. The paper gives no value; the shipped \
+                 scenes use 0, the MCA authors' public code 0.3 (docs/brittle-diagrams.md)",
             ));
         }
         Ok(ResolvedRun {
