@@ -366,7 +366,7 @@ fn eq17_starts(pts: &[(f64, f64)], max_x: f64, fixed_y0: Option<f64>) -> Vec<[f6
     let solve = |m: f64, n: f64| -> Option<(f64, f64, f64, f64)> {
         let mut beta_prev = 0.0;
         let mut out = None;
-        for _ in 0..3 {
+        for _ in 0..REWEIGHT_PASSES {
             let mut a = [[0.0; 3]; 3];
             let mut r = [0.0; 3];
             for &(c, y) in &rows {
@@ -395,11 +395,10 @@ fn eq17_starts(pts: &[(f64, f64)], max_x: f64, fixed_y0: Option<f64>) -> Vec<[f6
                     (sol[0], sol[1], sol[2])
                 }
             };
-            if !(y0 > 0.0 && ya > 0.0 && beta > 0.0) {
-                return None;
-            }
-            beta_prev = beta;
-            out = Some((y0, ya / y0, beta));
+            // only the last pass must be admissible: an early unweighted pass may leave the
+            // admissible region on the way to the weighted solution
+            out = (y0 > 0.0 && ya > 0.0 && beta > 0.0).then_some((y0, ya / y0, beta));
+            beta_prev = beta.max(0.0);
         }
         let (y0, alpha, beta) = out?;
         let rss: f64 = rows
@@ -491,6 +490,9 @@ fn eq17_starts(pts: &[(f64, f64)], max_x: f64, fixed_y0: Option<f64>) -> Vec<[f6
     }
     out
 }
+
+/// Reweighting passes of the Eq. 17 start's linear solve.
+const REWEIGHT_PASSES: usize = 3;
 
 /// (s^m, s^n) for a scaled porosity s ≥ 0 (0 at s = 0).
 fn scaled_powers(s: f64, m: f64, n: f64) -> (f64, f64) {
