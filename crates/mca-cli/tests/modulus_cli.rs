@@ -57,7 +57,7 @@ fn modulus_agrees_with_the_explicit_run_and_writes_its_files() {
     let s2 = summary(&mca(&args));
     assert_eq!(s["e_eff_pa"], s2["e_eff_pa"]);
 
-    // the explicit path on the same porous sample: the acceptance of issue 6 is 1 %; the
+    // the explicit path on the same porous sample: the static-against-explicit acceptance is 1 %; the
     // explicit E_eff is a secant slope of a dynamic loading, so 1 % is its own error budget
     let out3 = temp_dir("explicit");
     let mut args = vec!["run", "--json", "--out", out3.to_str().unwrap()];

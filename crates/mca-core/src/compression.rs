@@ -1,4 +1,4 @@
-//! The uniaxial compression scene (S0 §3; mca-model.md §8): build the simulation, load the top
+//! The uniaxial compression scene (the paper's section 3; docs/model.md "Loading"): build the simulation, load the top
 //! layer with [`UniaxialCompression`], record the loading diagram, stop at the maximum strain or
 //! after the stress fell below a fraction of its peak, and summarise.
 //!

@@ -1,4 +1,4 @@
-//! The quasi-static elastic path (issue 6, item 1): E_eff and ν_eff of a sample from one small
+//! The quasi-static elastic path: E_eff and ν_eff of a sample from one small
 //! prescribed top displacement solved to static equilibrium, without time integration.
 //!
 //! Owns: the MCA interaction linearised about the unloaded, stress-free state

@@ -1,4 +1,4 @@
-//! Stability at the extremes (issue 6 item 5; the table is docs/stability-extremes.md): for each
+//! Stability at the extremes (the table is docs/stability-extremes.md): for each
 //! extreme input the explicit path (`run_compression`) is right within a stated tolerance, or
 //! refuses before it starts, or stops with a clear error the moment it goes unstable.
 //!

@@ -1,4 +1,4 @@
-//! Broken pairs (mca-model.md §7, spec steps 6 and 10): compression only, no re-bonding, and a
+//! Broken pairs (docs/model.md "Broken pairs and the post-peak branch"): compression only, no re-bonding, and a
 //! Coulomb cap on the shear stress and the moment: |τ| ≤ μ_f |σ|, |μ|/R ≤ μ_f |σ|.
 //! The gap is tracked with the contact distance r_c set when the pair opens: it stays open
 //! while r ≥ r_c and only min(r, r_c) drives its normal increment.

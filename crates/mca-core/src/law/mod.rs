@@ -1,6 +1,7 @@
-//! The interaction laws of a pair, one file each: the many-body normal law (mca-model.md §1–2),
-//! the tangential law with its objective history rotation (§3), the relative-rotation moment
-//! (§4) and the compression-only frictional contact of broken pairs (§7).
+//! The interaction laws of a pair, one file each: the many-body normal law, the tangential law
+//! with its objective history rotation, the relative-rotation moment and the compression-only
+//! frictional contact of broken pairs (docs/model.md "Laws", "Relative rotation", "Broken
+//! pairs and the post-peak branch").
 //!
 //! Each law is a small `Copy` struct of precomputed constants with `#[inline]` kernels on plain
 //! numbers, so the pair stage stays branch-light and allocation-free. The laws know nothing

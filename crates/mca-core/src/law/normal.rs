@@ -1,4 +1,4 @@
-//! The many-body central interaction (mca-model.md §1–2): the pair strain increment is split by
+//! The many-body central interaction (docs/model.md "Laws"): the pair strain increment is split by
 //! the equal-stress condition σ_ij = σ_ji and the pair stress grows by
 //! Δσ = 2G Δε_ij + D Δσm_i, D = 1 − 2G/(3K). For one material and equal radii the closed forms
 //! are Δε_ij = Δr/(2R) + D(Δσm_j − Δσm_i)/(4G), Δε_ji = Δr/R − Δε_ij and

@@ -1,4 +1,4 @@
-//! The tangential interaction (mca-model.md §3): the stored shear stress τ is first rotated
+//! The tangential interaction (docs/model.md "Laws"): the stored shear stress τ is first rotated
 //! objectively with the pair by Δψ = Δφ + (½(ω_i + ω_j)·n Δt) n (Rodrigues) and re-projected
 //! onto the plane ⊥ n, then incremented by Δτ = 2G_iG_j/(q_ij G_j + q_ji G_i) Δu^t with
 //! Δu^t = [r Δφ − q_ij Δθ_i − q_ji Δθ_j] × n (one material: 2G/(q_ij + q_ji) Δu^t = 2G Δu^t / r),

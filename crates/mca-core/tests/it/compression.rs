@@ -156,7 +156,7 @@ fn diagram_rises_peaks_drops_and_pores_weaken() {
     assert!(porous.0.summary.strength_pa < 0.5 * solid.0.summary.strength_pa);
 }
 
-/// A strength run stops soon after the peak (issue 6: model only what a scene needs): the
+/// A strength run stops soon after the peak (model only what a scene needs): the
 /// default `stop_strain_past_peak` ends it 1 % strain past the peak, with the same strength and
 /// peak strain as the run that goes on to the maximum strain, in fewer steps. At the default
 /// 0.5 m/s this held for all of seeds 1–5 of this brick; at 2 m/s two of them (seeds 3, 5) show a
