@@ -13,7 +13,6 @@ use std::path::Path;
 use anyhow::Result;
 use mca_cli::scene::Scene;
 use mca_cli::sweep::{RunSpec, SweepOptions, run_sweep};
-use serde_json::Value;
 
 use crate::common;
 use crate::plot::{Figure, PALETTE, Series, save};
@@ -220,8 +219,8 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     let wall = start.elapsed().as_secs_f64();
     let missing: Vec<&str> = results
         .iter()
-        .filter(|r| r["complete"] != true)
-        .filter_map(|r| r["run_id"].as_str())
+        .filter(|r| r.complete().is_none())
+        .map(|r| r.run_id.as_str())
         .collect();
     anyhow::ensure!(
         missing.is_empty(),
@@ -230,16 +229,18 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         missing.join(", ")
     );
     let mut outcome = std::collections::BTreeMap::new();
-    for r in results.iter().filter(|r| r["complete"] == true) {
-        let id = r["run_id"].as_str().unwrap_or_default().to_string();
+    for (id, r) in results
+        .iter()
+        .filter_map(|r| Some((r.run_id.clone(), r.complete()?)))
+    {
         let diagram = common::read_diagram(out, &id)?;
         outcome.insert(
             id,
             Outcome {
-                strength_pa: r["strength_pa"].as_f64().unwrap_or(f64::NAN),
-                strain_at_peak: r["strain_at_peak"].as_f64().unwrap_or(f64::NAN),
+                strength_pa: r.strength_pa,
+                strain_at_peak: r.strain_at_peak,
                 to_half: common::strain_to_half_peak(&diagram),
-                peak_passed: r["peak_passed"] == Value::Bool(true),
+                peak_passed: r.peak_passed == Some(true),
                 diagram,
             },
         );

@@ -6,8 +6,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use mca_cli::job::RunSummary;
 use mca_cli::scene::Scene;
-use mca_cli::sweep::{RunSpec, SweepOptions, run_sweep};
+use mca_cli::sweep::{RunSpec, SweepOptions, SweepResult, run_sweep};
 use mca_fit::{FitOptions, FitReport, Law, LawKind};
 use serde::Deserialize;
 use serde_json::Value;
@@ -123,7 +124,7 @@ pub fn sweep(
     out: &Path,
     parallel: usize,
     extra_sets: &[String],
-) -> Result<(Vec<Value>, f64)> {
+) -> Result<(Vec<SweepResult>, f64)> {
     let start = std::time::Instant::now();
     let base = preset.base_scene()?;
     let mut runs = preset.runs();
@@ -151,22 +152,27 @@ fn cached(out: &Path, runs: &[RunSpec]) -> usize {
         .count()
 }
 
-/// Per porosity: (C, mean, sd, n) of `value(result) / reference(size of result)`.
-pub fn relative_by_porosity(results: &[Value], key: &str) -> Vec<(f64, f64, f64, usize)> {
+/// Per porosity: (C, mean, sd, n) of `value(result) / reference(size of result)`, where the
+/// reference is the solid sample (porosity 0) of the same size. Results whose value was not
+/// computed (NaN: a static solve's strength, a failed fit) are left out.
+pub fn relative_by_porosity(
+    results: &[SweepResult],
+    value: impl Fn(&RunSummary) -> f64,
+) -> Vec<(f64, f64, f64, usize)> {
+    let complete = || results.iter().filter_map(SweepResult::complete);
     let mut reference: BTreeMap<String, f64> = BTreeMap::new();
-    for r in results
-        .iter()
-        .filter(|r| r["complete"] == true && r["porosity"].as_f64() == Some(0.0))
-    {
-        if let Some(v) = r[key].as_f64() {
+    for r in complete().filter(|r| r.porosity == 0.0) {
+        let v = value(r);
+        if !v.is_nan() {
             reference.insert(size_key(r), v);
         }
     }
     let mut groups: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
-    for r in results.iter().filter(|r| r["complete"] == true) {
-        let (Some(c), Some(v)) = (r["sample"]["porosity_target"].as_f64(), r[key].as_f64()) else {
+    for r in complete() {
+        let (c, v) = (r.sample.porosity_target, value(r));
+        if v.is_nan() {
             continue;
-        };
+        }
         let Some(v0) = reference.get(&size_key(r)) else {
             continue;
         };
@@ -190,8 +196,8 @@ pub fn relative_by_porosity(results: &[Value], key: &str) -> Vec<(f64, f64, f64,
         .collect()
 }
 
-fn size_key(r: &Value) -> String {
-    format!("{}x{}", r["sample"]["base"], r["sample"]["height"])
+fn size_key(r: &RunSummary) -> String {
+    format!("{}x{}", r.sample.base, r.sample.height)
 }
 
 /// Fits a normalised law (y0 = 1) to the means whose porosity lies in [lo, hi].
@@ -300,7 +306,7 @@ pub fn provenance() -> String {
 }
 
 /// Writes `data.csv` of per-run results with the fields the figures use.
-pub fn write_runs_csv(path: &Path, results: &[Value]) -> Result<()> {
+pub fn write_runs_csv(path: &Path, results: &[SweepResult]) -> Result<()> {
     mca_cli::sweep::write_aggregate(
         path,
         results,
@@ -330,13 +336,18 @@ pub fn write_runs_csv(path: &Path, results: &[Value]) -> Result<()> {
 
 /// The sum of the runs' own wall times (what the results cost when computed, also when a
 /// rerun took them from disk).
-pub fn run_seconds(results: &[Value]) -> f64 {
-    results.iter().filter_map(|r| r["wall_s"].as_f64()).sum()
+pub fn run_seconds(results: &[SweepResult]) -> f64 {
+    results
+        .iter()
+        .filter_map(|r| r.summary.as_ref())
+        .map(|s| s.wall_s)
+        .filter(|t| t.is_finite())
+        .sum()
 }
 
 /// The cost sentence of every report: runs, this call's sweep wall time, the runs' own wall
 /// times (what the results cost when computed, also when taken from disk) and the provenance.
-pub fn cost_line(results: &[Value], sweep_wall_s: f64) -> String {
+pub fn cost_line(results: &[SweepResult], sweep_wall_s: f64) -> String {
     format!(
         "{} runs; sweep wall time {sweep_wall_s:.0} s (runs already on disk are not redone), sum of the runs' own wall times {:.0} s; {}",
         results.len(),

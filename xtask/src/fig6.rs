@@ -8,10 +8,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mca_cli::commands::run::write_state_vtu;
-use mca_cli::commands::sample::build_sample;
-use mca_cli::scene::ResolvedRun;
-use mca_core::compression::CompressionRun;
+use mca_cli::job::Job;
+use mca_cli::output::snapshot::write_state_vtu;
 use mca_core::{Control, Observer, PairState, Progress, State};
 
 use crate::common::{self, Preset};
@@ -63,8 +61,10 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
             format!("sample.porosity={c}"),
             format!("sample.seed={}", preset.seeds[0]),
         ])?;
-        let resolved = ResolvedRun::from_scene(&scene)?;
-        let sample = build_sample(&resolved.sample)?;
+        let mut job = Job::prepare(scene)?;
+        // locate the first break to within 20 steps
+        job.resolved.loading.progress_every_steps = 20;
+        let sample = &job.sample;
         let lines: Vec<[u32; 2]> = (0..sample.pairs.len())
             .map(|p| [sample.pairs.first[p], sample.pairs.second[p]])
             .collect();
@@ -76,9 +76,7 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
             at_strain: None,
             error: None,
         };
-        let mut loading = resolved.loading;
-        loading.progress_every_steps = 20; // locate the first break to within 20 steps
-        let run = CompressionRun::new(&sample, &resolved.material, &resolved.engine, &loading)?;
+        let run = job.compression()?;
         let mut state_at_end = None;
         struct Keep<'o, 'a>(&'o mut FirstCrack<'a>, &'o mut Option<State>);
         impl Observer for Keep<'_, '_> {

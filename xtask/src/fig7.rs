@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mca_cli::sweep::{RunSpec, SweepOptions, run_sweep};
+use mca_cli::sweep::{RunSpec, SweepOptions, SweepResult, run_sweep};
 use serde::Deserialize;
 
 use crate::common;
@@ -85,14 +85,11 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
 
     // (porosity, base) → moduli of the seeds
     let mut groups: BTreeMap<(u64, u64), Vec<f64>> = BTreeMap::new();
-    for r in results.iter().filter(|r| r["complete"] == true) {
-        let (Some(c), Some(b), Some(e)) = (
-            r["sample"]["porosity_target"].as_f64(),
-            r["sample"]["base"].as_f64(),
-            r["e_eff_pa"].as_f64(),
-        ) else {
+    for r in results.iter().filter_map(SweepResult::complete) {
+        let (c, b, e) = (r.sample.porosity_target, r.sample.base, r.e_eff_pa);
+        if e.is_nan() {
             continue;
-        };
+        }
         groups
             .entry(((c * 1e6).round() as u64, (b * 1e3).round() as u64))
             .or_default()

@@ -6,6 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::Result;
+use mca_cli::job::RunSummary;
 
 use crate::common::{self, Preset};
 use crate::plot::{Figure, PALETTE, Series, save};
@@ -32,15 +33,12 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         md,
         "| C | E_eff (GPa) | strength (MPa) | strain at peak (%) | strain from peak to half the peak (%) | final stress / peak | broken pairs | stop |\n| --- | --- | --- | --- | --- | --- | --- | --- |"
     )?;
-    let mut sorted: Vec<_> = results.iter().filter(|r| r["complete"] == true).collect();
-    sorted.sort_by(|a, b| {
-        a["porosity"]
-            .as_f64()
-            .partial_cmp(&b["porosity"].as_f64())
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-    for (k, r) in sorted.iter().enumerate() {
-        let id = r["run_id"].as_str().unwrap_or_default();
+    let mut sorted: Vec<(&str, &RunSummary)> = results
+        .iter()
+        .filter_map(|r| Some((r.run_id.as_str(), r.complete()?)))
+        .collect();
+    sorted.sort_by(|a, b| a.1.porosity.total_cmp(&b.1.porosity));
+    for (k, &(id, r)) in sorted.iter().enumerate() {
         let diagram = common::read_diagram(out, id)?;
         let to_half = common::strain_to_half_peak(&diagram)
             .map_or("never".to_string(), |d| format!("{:.3}", 100.0 * d));
@@ -48,17 +46,17 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             .iter()
             .map(|&(strain, stress)| (100.0 * strain, stress / 1e6))
             .collect();
-        let c = r["sample"]["porosity_target"].as_f64().unwrap_or(0.0);
+        let c = r.sample.porosity_target;
         let last = rows.last().map_or(f64::NAN, |p| p.1);
-        let peak = r["strength_pa"].as_f64().unwrap_or(f64::NAN) / 1e6;
+        let peak = r.strength_pa / 1e6;
         writeln!(
             md,
             "| {c:.2} | {:.2} | {peak:.0} | {:.3} | {to_half} | {:.2} | {} | {} |",
-            r["e_eff_pa"].as_f64().unwrap_or(f64::NAN) / 1e9,
-            100.0 * r["strain_at_peak"].as_f64().unwrap_or(f64::NAN),
+            r.e_eff_pa / 1e9,
+            100.0 * r.strain_at_peak,
             last / peak,
-            r["broken_pairs"],
-            r["stop_reason"].as_str().unwrap_or("")
+            r.broken_pairs(),
+            r.stop_reason
         )?;
         series.push(Series::polyline(
             format!("C = {:.0} %", 100.0 * c),

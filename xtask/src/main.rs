@@ -24,7 +24,6 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use serde_json::Value;
 
 #[derive(Parser)]
 #[command(name = "cargo xtask", about = "mca project automation")]
@@ -272,18 +271,19 @@ fn parallel(requested: Option<usize>) -> usize {
 
 /// The percolation side of a porosity sweep: per porosity, how many samples have pores
 /// spanning the brick across (x or y) and the mean closed-pore fraction.
-pub fn percolation_table(results: &[Value]) -> String {
+pub fn percolation_table(results: &[mca_cli::sweep::SweepResult]) -> String {
     let mut groups: std::collections::BTreeMap<u64, (usize, usize, f64)> = Default::default();
-    for r in results.iter().filter(|r| r["complete"] == true) {
-        let Some(c) = r["sample"]["porosity_target"].as_f64() else {
-            continue;
-        };
-        let pc = &r["sample"]["pore_clusters"];
-        let spans = pc["spanning_x"] == true || pc["spanning_y"] == true;
+    for r in results
+        .iter()
+        .filter_map(mca_cli::sweep::SweepResult::complete)
+    {
+        let c = r.sample.porosity_target;
+        let pc = &r.sample.pore_clusters;
+        let spans = pc.spanning_x || pc.spanning_y;
         let e = groups.entry((c * 1e6).round() as u64).or_default();
         e.0 += 1;
         e.1 += spans as usize;
-        e.2 += pc["closed_fraction"].as_f64().unwrap_or(0.0);
+        e.2 += pc.closed_fraction;
     }
     let mut s = String::from(
         "\n## Pore clusters (mca-percolation)\n\nLoading layers are kept intact, so pores can only span across (x or y).\n\n| C | samples | with spanning pores | mean closed-pore fraction |\n| --- | --- | --- | --- |\n",

@@ -10,6 +10,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::Result;
+use mca_cli::job::RunSummary;
+use mca_cli::sweep::SweepResult;
 use mca_fit::{FitOptions, FitReport, Law, LawKind, fit_change_point};
 use serde_json::{Value, json};
 
@@ -29,8 +31,8 @@ pub struct LawFit {
 pub struct FigureSpec {
     pub figure: &'static str,
     pub title: &'static str,
-    /// Summary field of a run: "e_eff_pa" or "strength_pa".
-    pub field: &'static str,
+    /// The quantity of a run that the figure plots (E_eff or the strength).
+    pub field: fn(&RunSummary) -> f64,
     pub symbol: &'static str,
     pub laws: &'static [LawFit],
     /// The figure needs moduli only, so the static solver can answer it (the default then).
@@ -40,7 +42,7 @@ pub struct FigureSpec {
 pub const FIG9: FigureSpec = FigureSpec {
     figure: "fig9",
     title: "Fig. 9: modulus against porosity",
-    field: "e_eff_pa",
+    field: |r| r.e_eff_pa,
     symbol: "E/E0",
     moduli_only: true,
     laws: &[
@@ -71,7 +73,7 @@ pub const FIG9: FigureSpec = FigureSpec {
 pub const FIG10: FigureSpec = FigureSpec {
     figure: "fig10",
     title: "Fig. 10: strength against porosity",
-    field: "strength_pa",
+    field: |r| r.strength_pa,
     symbol: "σ/σ0",
     moduli_only: false,
     laws: &[
@@ -383,15 +385,13 @@ fn local_slopes(points: &[(f64, f64, f64, usize)]) -> Vec<(f64, f64, f64)> {
 
 /// How many strength runs per porosity ended without passing their peak (cut by
 /// `max_strain` or `max_steps` on a rising or flat branch): their strength is a lower bound.
-fn peak_table(results: &[Value]) -> String {
+fn peak_table(results: &[SweepResult]) -> String {
     let mut groups: std::collections::BTreeMap<u64, (usize, usize)> = Default::default();
-    for r in results.iter().filter(|r| r["complete"] == true) {
-        let Some(c) = r["sample"]["porosity_target"].as_f64() else {
-            continue;
-        };
+    for r in results.iter().filter_map(SweepResult::complete) {
+        let c = r.sample.porosity_target;
         let g = groups.entry((c * 1e6).round() as u64).or_default();
         g.0 += 1;
-        if r["peak_passed"] != true {
+        if r.peak_passed != Some(true) {
             g.1 += 1;
         }
     }

@@ -10,8 +10,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::Result;
-use mca_cli::commands::sample::build_sample;
-use mca_cli::scene::{ResolvedRun, Scene};
+use mca_cli::job::Job;
+use mca_cli::scene::Scene;
 
 use crate::common;
 
@@ -43,10 +43,12 @@ fn modulus(
         format!("engine.rotation_law={law}"),
         format!("engine.threads={threads}"),
     ])?;
-    let run = ResolvedRun::from_scene(&scene)?;
-    let sample = build_sample(&run.sample)?;
-    let s = mca_core::solve_modulus(&sample, &run.material, &run.engine, &run.static_params)?;
-    Ok((s.e_eff_pa / run.material.young_modulus_pa, s.nu_eff))
+    let job = Job::prepare(scene)?;
+    let s = job.solve_static()?;
+    Ok((
+        s.e_eff_pa / job.resolved.material.young_modulus_pa,
+        s.nu_eff,
+    ))
 }
 
 pub fn run(out: &Path, base: f64, seeds: &[u64], threads: usize) -> Result<()> {

@@ -15,9 +15,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mca_cli::commands::sample::build_sample;
-use mca_cli::scene::{ResolvedRun, Scene, Solver};
-use serde_json::Value;
+use mca_cli::job::{Job, RunSummary};
+use mca_cli::scene::Scene;
 
 use crate::common;
 
@@ -43,7 +42,7 @@ struct Saving {
     with: &'static [&'static str],
     without: &'static [&'static str],
     /// The summary field that must agree between the two runs.
-    same: &'static str,
+    same: Same,
 }
 
 const SAVINGS: &[Saving] = &[
@@ -59,7 +58,7 @@ const SAVINGS: &[Saving] = &[
             "material.strength_pa=1e30",
             "loading.max_strain=0.004",
         ],
-        same: "e_eff_pa",
+        same: Same::Modulus,
     },
     Saving {
         name: "strength run stops 1 % strain past the peak (C = 0.1) instead of at 6 % strain",
@@ -70,7 +69,7 @@ const SAVINGS: &[Saving] = &[
             "loading.stop_drop_fraction=0",
             "loading.stop_strain_past_peak=inf",
         ],
-        same: "strength_pa",
+        same: Same::Strength,
     },
     Saving {
         name: "fragments not connected to both loading layers removed (C = 0.5, to 0.4 %)",
@@ -85,7 +84,7 @@ const SAVINGS: &[Saving] = &[
             "loading.max_strain=0.004",
             "sample.remove_fragments=false",
         ],
-        same: "e_eff_pa",
+        same: Same::Modulus,
     },
     Saving {
         name: "modulus by the static solver instead of the explicit elastic loading (C = 0.3)",
@@ -99,37 +98,39 @@ const SAVINGS: &[Saving] = &[
             "material.strength_pa=inf",
             "loading.max_strain=0.004",
         ],
-        same: "e_eff_pa",
+        same: Same::Modulus,
     },
 ];
 
-fn run_one(sets: &[&str]) -> Result<Value> {
+/// The answer a saving must leave unchanged.
+#[derive(Clone, Copy)]
+enum Same {
+    Modulus,
+    Strength,
+}
+
+impl Same {
+    fn name(self) -> &'static str {
+        match self {
+            Same::Modulus => "e_eff_pa",
+            Same::Strength => "strength_pa",
+        }
+    }
+
+    fn of(self, r: &RunSummary) -> f64 {
+        match self {
+            Same::Modulus => r.e_eff_pa,
+            Same::Strength => r.strength_pa,
+        }
+    }
+}
+
+fn run_one(sets: &[&str]) -> Result<RunSummary> {
     let mut scene = Scene::parse(BASE, "savings".into())?;
     scene.apply_sets(&sets.iter().map(|s| s.to_string()).collect::<Vec<_>>())?;
-    let resolved = ResolvedRun::from_scene(&scene)?;
-    let sample = build_sample(&resolved.sample)?;
-    if resolved.solver == Solver::Static {
-        let r = mca_core::solve_modulus(
-            &sample,
-            &resolved.material,
-            &resolved.engine,
-            &resolved.static_params,
-        )?;
-        return Ok(mca_cli::commands::run::static_summary_json(
-            &r, &sample, &scene, &resolved,
-        ));
-    }
-    let report = mca_core::run_compression(
-        &sample,
-        &resolved.material,
-        &resolved.engine,
-        &resolved.loading,
-        &mut mca_core::NoObserver,
-    )?;
-    anyhow::ensure!(report.error.is_none(), "run failed: {:?}", report.error);
-    Ok(mca_cli::commands::run::summary_json(
-        &report, &sample, &scene, &resolved, 0, 0,
-    ))
+    let summary = Job::prepare(scene)?.run(&mut mca_core::NoObserver)?;
+    anyhow::ensure!(summary.error.is_none(), "run failed: {:?}", summary.error);
+    Ok(summary)
 }
 
 pub fn run(out: &Path) -> Result<()> {
@@ -144,22 +145,26 @@ pub fn run(out: &Path) -> Result<()> {
         eprintln!("{}", s.name);
         let with = run_one(s.with).with_context(|| s.name)?;
         let without = run_one(s.without).with_context(|| s.name)?;
-        let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
-        let (tw, two) = (f(&with, "wall_s"), f(&without, "wall_s"));
-        let (a, b) = (f(&with, s.same), f(&without, s.same));
+        let (tw, two) = (with.wall_s, without.wall_s);
+        let (a, b) = (s.same.of(&with), s.same.of(&without));
+        let fracture_s = |r: &RunSummary| {
+            r.explicit()
+                .and_then(|e| e.stage_seconds.get("fracture").copied())
+                .unwrap_or(0.0)
+        };
         writeln!(
             md,
             "| {} | {} / {} | {} / {} | {:.3} / {:.3} | {tw:.2} / {two:.2} | {:.0} % ({:.1}×) | {} {:.4e} / {:.4e} ({:+.2} %) |",
             s.name,
-            with["n_automata"],
-            without["n_automata"],
-            with["steps"],
-            without["steps"],
-            with["stage_seconds"]["fracture"].as_f64().unwrap_or(0.0),
-            without["stage_seconds"]["fracture"].as_f64().unwrap_or(0.0),
+            with.n_automata,
+            without.n_automata,
+            with.steps,
+            without.steps,
+            fracture_s(&with),
+            fracture_s(&without),
             100.0 * (1.0 - tw / two),
             two / tw,
-            s.same,
+            s.same.name(),
             a,
             b,
             100.0 * (a / b - 1.0)

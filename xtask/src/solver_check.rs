@@ -10,8 +10,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mca_cli::commands::sample::build_sample;
-use mca_cli::scene::{ResolvedRun, Scene};
+use mca_cli::job::Job;
+use mca_cli::scene::Scene;
 
 use crate::common;
 
@@ -70,31 +70,22 @@ pub fn run(out: &Path, repeats: usize, threads: usize) -> Result<()> {
         sets.extend(ELASTIC.iter().map(|s| s.to_string()));
         sets.push(format!("engine.threads={threads}"));
         scene.apply_sets(&sets)?;
-        let resolved = ResolvedRun::from_scene(&scene)?;
-        let sample = build_sample(&resolved.sample)?;
-        let e0 = resolved.material.young_modulus_pa;
+        let job = Job::prepare(scene)?;
+        let e0 = job.resolved.material.young_modulus_pa;
         let (mut t_explicit, mut t_static) = (Vec::new(), Vec::new());
         let (mut explicit, mut stat) = (None, None);
         for k in 0..repeats {
             eprintln!("{}: repeat {}/{repeats}", case.name, k + 1);
-            let report = mca_core::run_compression(
-                &sample,
-                &resolved.material,
-                &resolved.engine,
-                &resolved.loading,
-                &mut mca_core::NoObserver,
-            )
-            .with_context(|| format!("explicit run of {}", case.name))?;
+            let report = job
+                .compression()
+                .with_context(|| format!("explicit run of {}", case.name))?
+                .run(&mut mca_core::NoObserver);
             anyhow::ensure!(report.complete, "explicit run of {} incomplete", case.name);
             t_explicit.push(report.summary.wall_s);
             explicit = Some(report.summary);
-            let s = mca_core::solve_modulus(
-                &sample,
-                &resolved.material,
-                &resolved.engine,
-                &resolved.static_params,
-            )
-            .with_context(|| format!("static solve of {}", case.name))?;
+            let s = job
+                .solve_static()
+                .with_context(|| format!("static solve of {}", case.name))?;
             t_static.push(s.wall_s);
             stat = Some(s);
         }

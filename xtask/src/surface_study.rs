@@ -10,8 +10,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mca_cli::commands::sample::build_sample;
-use mca_cli::scene::{ResolvedRun, Scene};
+use mca_cli::job::Job;
+use mca_cli::scene::Scene;
 
 use crate::common;
 
@@ -56,13 +56,7 @@ struct Moduli {
     nu: f64,
 }
 
-fn scene_for(
-    root: &Path,
-    base: f64,
-    height: f64,
-    rule: &str,
-    threads: usize,
-) -> Result<ResolvedRun> {
+fn scene_for(root: &Path, base: f64, height: f64, rule: &str, threads: usize) -> Result<Job> {
     let mut scene = Scene::load(Some(&root.join("configs/solid-10um.toml")))?;
     let mut sets: Vec<String> = ELASTIC.iter().map(|s| s.to_string()).collect();
     sets.push(format!("sample.base={base}"));
@@ -70,20 +64,13 @@ fn scene_for(
     sets.push(format!("engine.surface_rule={rule}"));
     sets.push(format!("engine.threads={threads}"));
     scene.apply_sets(&sets)?;
-    ResolvedRun::from_scene(&scene)
+    Job::prepare(scene)
 }
 
-fn explicit(run: &ResolvedRun) -> Result<(Moduli, usize)> {
-    let sample = build_sample(&run.sample)?;
-    let r = mca_core::run_compression(
-        &sample,
-        &run.material,
-        &run.engine,
-        &run.loading,
-        &mut mca_core::NoObserver,
-    )?;
+fn explicit(job: &Job) -> Result<(Moduli, usize)> {
+    let r = job.compression()?.run(&mut mca_core::NoObserver);
     anyhow::ensure!(r.complete, "explicit run incomplete: {:?}", r.error);
-    let e0 = run.material.young_modulus_pa;
+    let e0 = job.resolved.material.young_modulus_pa;
     Ok((
         Moduli {
             e_rel: r.summary.e_eff_pa / e0,
@@ -93,11 +80,10 @@ fn explicit(run: &ResolvedRun) -> Result<(Moduli, usize)> {
     ))
 }
 
-fn statics(run: &ResolvedRun) -> Result<Moduli> {
-    let sample = build_sample(&run.sample)?;
-    let s = mca_core::solve_modulus(&sample, &run.material, &run.engine, &run.static_params)?;
+fn statics(job: &Job) -> Result<Moduli> {
+    let s = job.solve_static()?;
     Ok(Moduli {
-        e_rel: s.e_eff_pa / run.material.young_modulus_pa,
+        e_rel: s.e_eff_pa / job.resolved.material.young_modulus_pa,
         nu: s.nu_eff,
     })
 }

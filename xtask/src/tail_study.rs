@@ -9,8 +9,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::Result;
-use mca_cli::commands::sample::build_sample;
-use mca_cli::scene::{ResolvedRun, Scene};
+use mca_cli::job::Job;
+use mca_cli::scene::Scene;
 
 use crate::common;
 
@@ -45,7 +45,7 @@ fn plan(name: &str) -> Result<Plan> {
     }
 }
 
-fn resolved(base: f64, c: f64, seed: u64, extra: &[String]) -> Result<ResolvedRun> {
+fn prepare(base: f64, c: f64, seed: u64, extra: &[String]) -> Result<Job> {
     let root = common::workspace_root();
     let mut scene = Scene::load(Some(&root.join("configs/solid-10um.toml")))?;
     let mut sets = vec![
@@ -57,16 +57,19 @@ fn resolved(base: f64, c: f64, seed: u64, extra: &[String]) -> Result<ResolvedRu
     ];
     sets.extend(extra.iter().cloned());
     scene.apply_sets(&sets)?;
-    ResolvedRun::from_scene(&scene)
+    Job::prepare(scene)
 }
 
 /// E/E0 of the static solve, with the sample's fragment fraction.
 fn static_e(base: f64, c: f64, seed: u64, extra: &[String]) -> Result<(f64, f64)> {
-    let run = resolved(base, c, seed, extra)?;
-    let sample = build_sample(&run.sample)?;
-    let s = mca_core::solve_modulus(&sample, &run.material, &run.engine, &run.static_params)?;
-    let fragments = sample.report.n_fragment_automata as f64 / sample.report.n_sites as f64;
-    Ok((s.e_eff_pa / run.material.young_modulus_pa, fragments))
+    let job = prepare(base, c, seed, extra)?;
+    let s = job.solve_static()?;
+    let report = &job.sample.report;
+    let fragments = report.n_fragment_automata as f64 / report.n_sites as f64;
+    Ok((
+        s.e_eff_pa / job.resolved.material.young_modulus_pa,
+        fragments,
+    ))
 }
 
 /// An explicit run to fracture: (E/E0 of the summary's window, strain at first break, strain
@@ -77,12 +80,11 @@ fn explicit_e(base: f64, c: f64, seed: u64, extra: &[String]) -> Result<[f64; 5]
         "loading.max_strain=0.06".to_string(),
     ];
     sets.extend(extra.iter().cloned());
-    let run = resolved(base, c, seed, &sets)?;
-    let sample = build_sample(&run.sample)?;
+    let job = prepare(base, c, seed, &sets)?;
     let mut rec = mca_core::Recorder::default();
-    let r = mca_core::run_compression(&sample, &run.material, &run.engine, &run.loading, &mut rec)?;
+    let r = job.compression()?.run(&mut rec);
     anyhow::ensure!(r.complete, "explicit run incomplete: {:?}", r.error);
-    let e0 = run.material.young_modulus_pa;
+    let e0 = job.resolved.material.young_modulus_pa;
     let s = &r.summary;
     let window: Vec<&mca_core::DiagramRow> = rec
         .rows

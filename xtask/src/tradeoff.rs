@@ -14,10 +14,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use mca_cli::job::RunSummary;
 use mca_cli::scene::Scene;
-use mca_cli::sweep::{RunSpec, SweepOptions, run_sweep};
+use mca_cli::sweep::{RunSpec, SweepOptions, SweepResult, run_sweep};
 use serde::Deserialize;
-use serde_json::Value;
 
 use crate::common;
 use crate::plot::{Figure, PALETTE, Series, save};
@@ -258,20 +258,30 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     };
     let results = run_sweep(&base, &plan.runs, out, &options)?;
     let sweep_wall = start.elapsed().as_secs_f64();
-    let by_id: BTreeMap<String, Value> = plan
+    let by_id: BTreeMap<String, SweepResult> = plan
         .runs
         .iter()
         .zip(results)
         .map(|(r, v)| (r.id.clone(), v))
         .collect();
-    let complete = |id: &str| by_id.get(id).filter(|v| v["complete"] == true);
-    let field = |id: &str, key: &str| complete(id).and_then(|v| v[key].as_f64());
+    // a quantity of a complete run; None when the run is not complete or did not compute it
+    let finite = |x: f64| (!x.is_nan()).then_some(x);
+    let field = |id: &str, value: fn(&RunSummary) -> f64| {
+        by_id
+            .get(id)
+            .and_then(SweepResult::complete)
+            .and_then(|v| finite(value(v)))
+    };
     // failed runs with their errors (an unstable setting fails the same way on every rerun)
     let incomplete: Vec<String> = by_id
         .iter()
-        .filter(|(_, v)| v["complete"] != true)
+        .filter(|(_, v)| v.complete().is_none())
         .map(|(k, v)| {
-            let error = v["error"].as_str().unwrap_or("no result");
+            let error = v
+                .summary
+                .as_ref()
+                .and_then(|s| s.error.as_deref())
+                .unwrap_or("no result");
             let short: String = error.chars().take(110).collect();
             format!("`{k}`: {short}…")
         })
@@ -293,20 +303,24 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         for (k, id) in config.ids.iter().enumerate() {
             let (e_err, s_err) = match reference_ids {
                 Some(r) => (
-                    rel_err(field(id, "e_eff_pa"), field(&r[k], "e_eff_pa")),
-                    rel_err(field(id, "strength_pa"), field(&r[k], "strength_pa")),
+                    rel_err(field(id, |v| v.e_eff_pa), field(&r[k], |v| v.e_eff_pa)),
+                    rel_err(
+                        field(id, |v| v.strength_pa),
+                        field(&r[k], |v| v.strength_pa),
+                    ),
                 ),
                 None => (Some(0.0), Some(0.0)),
             };
             e_errs.push(e_err);
             s_errs.push(s_err);
-            wall += field(id, "wall_s").unwrap_or(f64::NAN);
-            let steps = field(id, "steps").unwrap_or(0.0);
-            let n = field(id, "n_automata").unwrap_or(0.0);
+            wall += field(id, |v| v.wall_s).unwrap_or(f64::NAN);
+            let steps = field(id, |v| v.steps as f64).unwrap_or(0.0);
+            let n = field(id, |v| v.n_automata as f64).unwrap_or(0.0);
             work += steps * n;
-            let v = by_id.get(id);
-            let text = |key: &str| {
-                v.and_then(|v| v[key].as_f64())
+            // any run's own figures, complete or not (the CSV lists failed runs too)
+            let v = by_id.get(id).and_then(|v| v.summary.as_ref());
+            let text = |value: fn(&RunSummary) -> f64| {
+                v.and_then(|v| finite(value(v)))
                     .map_or(String::new(), |x| format!("{x}"))
             };
             let _ = writeln!(
@@ -315,12 +329,12 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
                 config.knob,
                 config.label,
                 preset.porosities[k],
-                v.and_then(|v| v["solver"].as_str()).unwrap_or("explicit"),
-                text("e_eff_pa"),
-                text("strength_pa"),
-                text("wall_s"),
-                text("steps"),
-                text("n_automata"),
+                v.map_or("explicit", |v| v.solver.as_str()),
+                text(|v| v.e_eff_pa),
+                text(|v| v.strength_pa),
+                text(|v| v.wall_s),
+                text(|v| v.steps as f64),
+                text(|v| v.n_automata as f64),
                 e_err.map_or(String::new(), |e| format!("{e:.4}")),
                 s_err.map_or(String::new(), |e| format!("{e:.4}")),
             );
@@ -349,19 +363,19 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         .find(|c| c.knob == "default settings")
         .map(|c| c.ids[0].clone())
         .unwrap_or_else(|| solid_id.clone());
-    let seed_values = |key: &str| -> Vec<f64> {
-        let v0 = field(&default_solid, key).unwrap_or(f64::NAN);
+    let seed_values = |value: fn(&RunSummary) -> f64| -> Vec<f64> {
+        let v0 = field(&default_solid, value).unwrap_or(f64::NAN);
         seed_ids
             .iter()
-            .filter_map(|id| field(id, key))
+            .filter_map(|id| field(id, value))
             .map(|v| v / v0)
             .collect()
     };
-    let seed_e = seed_values("e_eff_pa");
-    let seed_s = seed_values("strength_pa");
+    let seed_e = seed_values(|v| v.e_eff_pa);
+    let seed_s = seed_values(|v| v.strength_pa);
     let seed_wall: Vec<f64> = seed_ids
         .iter()
-        .filter_map(|id| field(id, "wall_s"))
+        .filter_map(|id| field(id, |v| v.wall_s))
         .collect();
 
     let table = table_md(&rows);

@@ -9,6 +9,7 @@
 
 pub mod commands;
 pub mod error;
+pub mod job;
 pub mod output;
 pub mod scene;
 pub mod sweep;

@@ -14,8 +14,7 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::Value;
 
-use crate::commands::run::{static_summary_json, summary_json};
-use crate::commands::sample::build_sample;
+use crate::job::{Job, RunSummary};
 use crate::output::atomic::write_atomic;
 use crate::output::diagram;
 use crate::scene::{ResolvedRun, Scene, Solver};
@@ -54,7 +53,28 @@ pub fn result_path(dir: &Path, id: &str) -> PathBuf {
     dir.join("runs").join(format!("{id}.json"))
 }
 
-/// A finished result of this run: parses, has `"complete": true`, the id it should have, the
+/// What a sweep knows of one run after it ran or was skipped: its id and its summary, None
+/// when no readable result file exists (the run failed before it could write one).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepResult {
+    pub run_id: String,
+    pub summary: Option<RunSummary>,
+}
+
+impl SweepResult {
+    /// The summary of a complete run; None for a failed, incomplete or missing one.
+    pub fn complete(&self) -> Option<&RunSummary> {
+        self.summary.as_ref().filter(|s| s.complete)
+    }
+}
+
+/// Reads a result file; None if it is missing or does not parse as a summary.
+pub fn read_result(path: &Path) -> Option<RunSummary> {
+    let text = std::fs::read_to_string(path).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// A finished result of this run: parses, is complete, has the id it should have, the
 /// same overrides and the same resolved scene (a run whose base scene or overrides changed,
 /// e.g. another solver or friction, is redone), and the same model choices that a scene may
 /// leave to their defaults (the rotation law and the surface rule: a result computed under
@@ -64,16 +84,14 @@ fn valid_result(
     run: &RunSpec,
     scene: &Scene,
     resolved: &ResolvedRun,
-) -> Option<Value> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let v: Value = serde_json::from_str(&text).ok()?;
-    let same_sets = serde_json::to_value(&run.sets).ok()? == v["overrides"];
-    let same_scene = serde_json::to_value(&scene.table).ok()? == v["scene"];
-    let same_model = v["rotation_law"] == resolved.engine.rotation_law.name()
-        && v["surface_rule"] == resolved.engine.surface_rule.name();
-    (v["complete"] == Value::Bool(true)
-        && v["run_id"] == Value::String(run.id.clone())
-        && same_sets
+) -> Option<RunSummary> {
+    let v = read_result(path)?;
+    let same_scene = serde_json::to_value(&scene.table).ok()? == v.scene;
+    let same_model = v.rotation_law == resolved.engine.rotation_law.name()
+        && v.surface_rule == resolved.engine.surface_rule.name();
+    (v.complete
+        && v.run_id.as_deref() == Some(run.id.as_str())
+        && v.overrides.as_ref() == Some(&run.sets)
         && same_scene
         && same_model)
         .then_some(v)
@@ -86,10 +104,11 @@ pub fn run_sweep(
     runs: &[RunSpec],
     dir: &Path,
     options: &SweepOptions,
-) -> Result<Vec<Value>> {
+) -> Result<Vec<SweepResult>> {
     std::fs::create_dir_all(dir.join("runs"))
         .with_context(|| format!("creating {}", dir.display()))?;
-    // validate every run up front, so a typo fails the sweep before hours of work
+    // validate every run up front, so a typo fails the sweep before hours of work (the
+    // samples are built run by run: holding every sample of a large sweep at once would not fit)
     let mut prepared = Vec::with_capacity(runs.len());
     for run in runs {
         if run.id.is_empty()
@@ -141,8 +160,8 @@ pub fn run_sweep(
                 loop {
                     let slot = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let Some(&k) = todo.get(slot) else { break };
-                    let (run, scene, resolved) = &prepared[k];
-                    if let Err(e) = run_one(run, scene, resolved, dir) {
+                    let (run, scene, _) = &prepared[k];
+                    if let Err(e) = run_one(run, scene, dir) {
                         failures
                             .lock()
                             .expect("no panics while locked")
@@ -156,17 +175,13 @@ pub fn run_sweep(
     });
     bar.finish_and_clear();
     let failures = failures.into_inner().expect("no panics while locked");
-    let mut results = Vec::with_capacity(runs.len());
-    for run in runs {
-        let path = result_path(dir, &run.id);
-        match std::fs::read_to_string(&path)
-            .ok()
-            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-        {
-            Some(v) => results.push(v),
-            None => results.push(serde_json::json!({"run_id": run.id, "complete": false})),
-        }
-    }
+    let results = runs
+        .iter()
+        .map(|run| SweepResult {
+            run_id: run.id.clone(),
+            summary: read_result(&result_path(dir, &run.id)),
+        })
+        .collect();
     if !failures.is_empty() {
         eprintln!(
             "{} of {} runs failed (rerun the sweep to retry them):",
@@ -180,78 +195,59 @@ pub fn run_sweep(
     Ok(results)
 }
 
-fn run_one(run: &RunSpec, scene: &Scene, resolved: &ResolvedRun, dir: &Path) -> Result<()> {
-    let sample = build_sample(&resolved.sample)?;
-    if resolved.solver == Solver::Static {
-        let report = mca_core::solve_modulus(
-            &sample,
-            &resolved.material,
-            &resolved.engine,
-            &resolved.static_params,
-        )?;
-        let mut summary = static_summary_json(&report, &sample, scene, resolved);
-        summary["run_id"] = Value::String(run.id.clone());
-        summary["overrides"] = serde_json::to_value(&run.sets)?;
-        write_atomic(
-            &result_path(dir, &run.id),
-            serde_json::to_string_pretty(&summary)?.as_bytes(),
-        )?;
-        return Ok(());
-    }
-    let compression = mca_core::compression::CompressionRun::new(
-        &sample,
-        &resolved.material,
-        &resolved.engine,
-        &resolved.loading,
-    )?;
+fn run_one(run: &RunSpec, scene: &Scene, dir: &Path) -> Result<()> {
+    let job = Job::prepare(scene.clone())?;
     let mut rows = mca_core::Recorder::default();
-    let report = compression.run(&mut rows);
-    let mut summary = summary_json(&report, &sample, scene, resolved, rows.rows.len(), 0);
-    summary["run_id"] = Value::String(run.id.clone());
-    summary["overrides"] = serde_json::to_value(&run.sets)?;
-    // the diagram first, so a result file never points at a missing diagram
-    let mut csv = format!("{}\n", diagram::HEADER);
-    for r in &rows.rows {
-        csv.push_str(&diagram::row(r));
-        csv.push('\n');
+    let mut summary = job.run(&mut rows)?;
+    summary.run_id = Some(run.id.clone());
+    summary.overrides = Some(run.sets.clone());
+    if job.resolved.solver == Solver::Explicit {
+        // the diagram first, so a result file never points at a missing diagram
+        let mut csv = format!("{}\n", diagram::HEADER);
+        for r in &rows.rows {
+            csv.push_str(&diagram::row(r));
+            csv.push('\n');
+        }
+        write_atomic(
+            &dir.join("runs").join(format!("{}.csv", run.id)),
+            csv.as_bytes(),
+        )?;
     }
-    write_atomic(
-        &dir.join("runs").join(format!("{}.csv", run.id)),
-        csv.as_bytes(),
-    )?;
     write_atomic(
         &result_path(dir, &run.id),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
+        summary.to_json_text()?.as_bytes(),
     )?;
-    if let Some(e) = &report.error {
+    if let Some(e) = &summary.error {
         anyhow::bail!("{e}");
     }
     Ok(())
 }
 
-/// Writes the chosen summary fields of every result as one CSV (one row per run).
-pub fn write_aggregate(path: &Path, results: &[Value], fields: &[&str]) -> Result<()> {
-    let mut csv = String::from("run_id");
-    for f in fields {
-        csv.push(',');
-        csv.push_str(f);
-    }
-    csv.push('\n');
+/// Writes the chosen summary fields of every result as one CSV (one row per run; dotted names
+/// reach into nested objects, e.g. `sample.n_automata`). A missing run or field is an empty cell.
+pub fn write_aggregate(path: &Path, results: &[SweepResult], fields: &[&str]) -> Result<()> {
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record(std::iter::once("run_id").chain(fields.iter().copied()))?;
     for r in results {
-        csv.push_str(r["run_id"].as_str().unwrap_or(""));
+        let value = r
+            .summary
+            .as_ref()
+            .and_then(|s| serde_json::to_value(s).ok())
+            .unwrap_or(Value::Null);
+        let mut record = vec![r.run_id.clone()];
         for f in fields {
-            csv.push(',');
-            let v = f.split('.').fold(r, |v, key| &v[key]);
-            match v {
-                Value::Number(n) => csv.push_str(&n.to_string()),
-                Value::Bool(b) => csv.push_str(if *b { "true" } else { "false" }),
-                Value::String(s) => csv.push_str(s),
-                _ => {}
-            }
+            let v = f.split('.').fold(&value, |v, key| &v[key]);
+            record.push(match v {
+                Value::Number(n) => n.to_string(),
+                Value::Bool(b) => b.to_string(),
+                Value::String(s) => s.clone(),
+                _ => String::new(),
+            });
         }
-        csv.push('\n');
+        csv.write_record(&record)?;
     }
-    write_atomic(path, csv.as_bytes()).with_context(|| format!("writing {}", path.display()))
+    let bytes = csv.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;
+    write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 #[cfg(test)]
@@ -294,15 +290,22 @@ velocity_m_s = 0.5
             progress: false,
         };
         let first = run_sweep(&base, &runs, &dir, &opts).unwrap();
-        assert!(first.iter().all(|r| r["complete"] == true));
-        assert!(first[1]["e_eff_pa"].as_f64().unwrap() < first[0]["e_eff_pa"].as_f64().unwrap());
+        assert!(first.iter().all(|r| r.complete().is_some()));
+        let e = |r: &[SweepResult], k: usize| r[k].complete().unwrap().e_eff_pa;
+        assert!(e(&first, 1) < e(&first, 0));
         // a rerun skips finished runs: their files are not rewritten
         let stamp = std::fs::metadata(result_path(&dir, "solid"))
             .unwrap()
             .modified()
             .unwrap();
         let second = run_sweep(&base, &runs, &dir, &opts).unwrap();
-        assert_eq!(first, second);
+        // compared as written (NaN fields, e.g. no first break, are unequal as f64)
+        let text = |r: &[SweepResult]| -> Vec<String> {
+            r.iter()
+                .map(|r| r.summary.as_ref().unwrap().to_json_text().unwrap())
+                .collect()
+        };
+        assert_eq!(text(&first), text(&second));
         assert_eq!(
             std::fs::metadata(result_path(&dir, "solid"))
                 .unwrap()
@@ -313,10 +316,7 @@ velocity_m_s = 0.5
         // a damaged result file is redone
         std::fs::write(result_path(&dir, "c10"), "{ truncated").unwrap();
         let third = run_sweep(&base, &runs, &dir, &opts).unwrap();
-        assert_eq!(
-            third[1]["e_eff_pa"], first[1]["e_eff_pa"],
-            "same seed, same answer"
-        );
+        assert_eq!(e(&third, 1), e(&first, 1), "same seed, same answer");
         write_aggregate(
             &dir.join("data.csv"),
             &third,
@@ -345,9 +345,11 @@ velocity_m_s = 0.5
         };
         let first = run_sweep(&base, &[run(1)], &dir, &opts).unwrap();
         let second = run_sweep(&base, &[run(2)], &dir, &opts).unwrap();
-        assert_eq!(second[0]["overrides"][1], "sample.seed=2");
+        let s = |r: &[SweepResult]| r[0].complete().unwrap().clone();
+        assert_eq!(s(&second).overrides.unwrap()[1], "sample.seed=2");
         assert_ne!(
-            first[0]["e_eff_pa"], second[0]["e_eff_pa"],
+            s(&first).e_eff_pa,
+            s(&second).e_eff_pa,
             "another pore placement, another modulus"
         );
         std::fs::remove_dir_all(&dir).unwrap();

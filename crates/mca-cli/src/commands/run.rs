@@ -18,16 +18,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use mca_core::compression::CompressionRun;
 use mca_core::{Control, DiagramRow, Observer, Progress, RunReport, State, StopReason};
 use mca_lattice::Sample;
-use serde_json::{Value, json};
 
-use crate::commands::sample::{build_sample, sample_json};
 use crate::error::input_error;
+use crate::job::{Job, QUASI_STATIC_KINETIC_RATIO};
 use crate::output::atomic::write_atomic;
 use crate::output::diagram;
-use crate::output::vtk::{VtkSnapshot, write_pvd, write_vtu};
+use crate::output::snapshot::write_state_vtu;
+use crate::output::vtk::write_pvd;
 
 use crate::scene::{ResolvedRun, Scene, Solver};
 
@@ -69,26 +68,19 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
     if force_static {
         scene.apply_sets(&["run.solver=static".to_string()])?;
     }
-    let resolved = ResolvedRun::from_scene(&scene)?;
-    let sample = build_sample(&resolved.sample)?;
-    if resolved.solver == Solver::Static {
-        if resolved.vtk_every_steps > 0 {
+    let job = Job::prepare(scene)?;
+    if job.resolved.solver == Solver::Static {
+        if job.resolved.vtk_every_steps > 0 {
             return Err(input_error(
                 "output.vtk_every_steps / --vtk: the static solver has no time steps to snapshot; use run.solver = \"explicit\"",
             ));
         }
-        return execute_static(&args, &scene, &resolved, &sample);
+        return execute_static(&args, &job);
     }
-    let run = CompressionRun::new(
-        &sample,
-        &resolved.material,
-        &resolved.engine,
-        &resolved.loading,
-    )
-    .map_err(|e| input_error(e.to_string()))?;
+    let run = job.compression()?;
 
     // validated: from here on, files are written
-    let out = prepare_out(&args.out, &scene)?;
+    let out = prepare_out(&args.out, &job.scene)?;
 
     let cancel = Arc::new(AtomicBool::new(false));
     {
@@ -96,19 +88,15 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
         // a second handler cannot be installed in the same process (tests call execute once)
         let _ = ctrlc::set_handler(move || cancel.store(true, Ordering::SeqCst));
     }
-    let mut observer = RunObserver::new(&out, &sample, &resolved, cancel)?;
+    let mut observer = RunObserver::new(&out, &job.sample, &job.resolved, cancel)?;
     let report = run.run(&mut observer);
     observer.finish()?;
 
-    let summary = summary_json(
-        &report,
-        &sample,
-        &scene,
-        &resolved,
-        observer.rows,
-        observer.vtk_frames.len(),
-    );
-    let text = serde_json::to_string_pretty(&summary)?;
+    let mut summary = job.explicit_summary(&report, observer.rows);
+    if let Some(e) = summary.explicit.as_mut() {
+        e.vtk_frames = observer.vtk_frames.len();
+    }
+    let text = summary.to_json_text()?;
     write_atomic(&out.join("summary.json"), text.as_bytes())
         .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
     if args.json {
@@ -132,36 +120,11 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
 
 /// The static path: validate, solve, write `scene.toml` and `summary.json` (no diagram: there
 /// is no loading history), print.
-fn execute_static(
-    args: &RunArgs,
-    scene: &Scene,
-    resolved: &ResolvedRun,
-    sample: &Sample,
-) -> Result<()> {
-    resolved
-        .material
-        .validate()
-        .and_then(|()| resolved.engine.validate())
-        .map_err(|e| input_error(e.to_string()))?;
-    let out = prepare_out(&args.out, scene)?;
-    let report = mca_core::solve_modulus(
-        sample,
-        &resolved.material,
-        &resolved.engine,
-        &resolved.static_params,
-    );
-    let summary = match &report {
-        Ok(r) => static_summary_json(r, sample, scene, resolved),
-        Err(e) => json!({
-            "complete": false,
-            "solver": "static",
-            "error": e.to_string(),
-            "sample": sample_json(sample),
-            "scene_source": scene.source,
-            "scene": serde_json::to_value(&scene.table).unwrap_or(Value::Null),
-        }),
-    };
-    let text = serde_json::to_string_pretty(&summary)?;
+fn execute_static(args: &RunArgs, job: &Job) -> Result<()> {
+    job.validate()?;
+    let out = prepare_out(&args.out, &job.scene)?;
+    let report = job.solve_static();
+    let text = job.static_summary(&report).to_json_text()?;
     write_atomic(&out.join("summary.json"), text.as_bytes())
         .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
     let report = report.map_err(|e| {
@@ -184,55 +147,12 @@ fn execute_static(
         println!(
             "  E_eff                {:.3} GPa ({:.4} E0)",
             report.e_eff_pa / 1e9,
-            report.e_eff_pa / resolved.material.young_modulus_pa
+            report.e_eff_pa / job.resolved.material.young_modulus_pa
         );
         println!("  nu_eff               {:.4}", report.nu_eff);
         println!("  output               {}", out.display());
     }
     Ok(())
-}
-
-/// The summary of a static solve: the modulus fields of the explicit summary (strength and
-/// step fields are null: not computed), the solver's own figures, the sample and the scene.
-pub fn static_summary_json(
-    r: &mca_core::StaticReport,
-    sample: &Sample,
-    scene: &Scene,
-    resolved: &ResolvedRun,
-) -> Value {
-    json!({
-        "complete": r.converged,
-        "solver": "static",
-        "stop_reason": "converged",
-        "error": Value::Null,
-        "e_eff_pa": finite_or_null(r.e_eff_pa),
-        "nu_eff": finite_or_null(r.nu_eff),
-        "e_eff_rel": finite_or_null(r.e_eff_pa / resolved.material.young_modulus_pa),
-        "strength_pa": Value::Null,
-        "strain_at_peak": Value::Null,
-        "peak_passed": Value::Null,
-        "applied_strain": resolved.static_params.strain,
-        "static_method": r.method,
-        "iterations": r.iterations,
-        "relative_residual": r.relative_residual,
-        "tolerance": resolved.static_params.tolerance,
-        "porosity": r.porosity,
-        "n_automata": r.n_automata,
-        "n_pairs": r.n_pairs,
-        "n_dof": r.n_dof,
-        "steps": 0,
-        "stress_area_m2": r.stress_area_m2,
-        "loaded_length_m": r.loaded_length_m,
-        "wall_s": r.wall_s,
-        "threads": r.threads,
-        "seed": r.seed,
-        "surface_rule": r.surface_rule,
-        "rotation_law": r.rotation_law,
-        "sample": sample_json(sample),
-        "scene_source": scene.source,
-        "scene": serde_json::to_value(&scene.table).unwrap_or(Value::Null),
-        "mca_version": env!("CARGO_PKG_VERSION"),
-    })
 }
 
 /// Creates the output directory and writes the resolved `scene.toml` into it (after validation:
@@ -394,157 +314,6 @@ impl Observer for RunObserver {
     }
 }
 
-/// Writes the state as one `.vtu`: automata as points with displacement (from `reference`),
-/// velocity, mean and Mises stress and their broken-pair count; pairs as lines with their state.
-pub fn write_state_vtu(
-    path: &Path,
-    state: &State,
-    reference: &[[f64; 3]],
-    lines: &[[u32; 2]],
-) -> std::io::Result<()> {
-    let n = state.n_automata();
-    let pos = &state.automata.position;
-    let displacement: Vec<[f64; 3]> = (0..n)
-        .map(|a| [0, 1, 2].map(|k| pos[a][k] - reference[a][k]))
-        .collect();
-    let mises: Vec<f64> = state.automata.stress.iter().map(mises_stress).collect();
-    let mut broken = vec![0.0; n];
-    let line_state: Vec<i32> = state
-        .pairs
-        .state
-        .iter()
-        .enumerate()
-        .map(|(p, s)| {
-            if *s == mca_core::PairState::Bonded {
-                1
-            } else {
-                broken[state.pairs.first[p] as usize] += 1.0;
-                broken[state.pairs.second[p] as usize] += 1.0;
-                0
-            }
-        })
-        .collect();
-    let snap = VtkSnapshot {
-        points: pos,
-        point_scalars: vec![
-            ("mean_stress_pa", &state.automata.mean_stress),
-            ("mises_stress_pa", &mises),
-            ("broken_pairs", &broken),
-        ],
-        point_vectors: vec![
-            ("displacement_m", &displacement),
-            ("velocity_m_s", &state.automata.velocity),
-        ],
-        lines,
-        line_state: &line_state,
-    };
-    write_vtu(path, &snap)
-}
-
-/// Huber–Mises–Hencky equivalent stress of `[xx, yy, zz, yz, xz, xy]`.
-pub fn mises_stress(s: &[f64; 6]) -> f64 {
-    let [xx, yy, zz, yz, xz, xy] = *s;
-    (0.5 * ((xx - yy).powi(2) + (yy - zz).powi(2) + (zz - xx).powi(2))
-        + 3.0 * (yz * yz + xz * xz + xy * xy))
-        .sqrt()
-}
-
-pub fn stop_name(stop: StopReason) -> &'static str {
-    match stop {
-        StopReason::MaxStrain => "max_strain",
-        StopReason::StressDrop => "stress_drop",
-        StopReason::PastPeak => "past_peak",
-        StopReason::MaxSteps => "max_steps",
-        StopReason::Cancelled => "cancelled",
-        StopReason::NonFinite => "non_finite",
-    }
-}
-
-/// Above this ratio of kinetic to internal energy in the fit window, the loading was not
-/// quasi-static and E_eff is off the static equilibrium by more than 1 % (measured:
-/// docs/stability-extremes.md, C = 0.6 at 0.5 m/s reached 1.5–1.9 and 24 %; healthy runs ≤ 0.04).
-pub const QUASI_STATIC_KINETIC_RATIO: f64 = 0.05;
-
-fn finite_or_null(x: f64) -> Value {
-    if x.is_finite() { json!(x) } else { Value::Null }
-}
-
-/// The summary of a finished (or stopped) run as one JSON object: the fields of
-/// `mca_core::Summary`, completeness, the sample report and the full resolved scene.
-pub fn summary_json(
-    report: &RunReport,
-    sample: &Sample,
-    scene: &Scene,
-    resolved: &ResolvedRun,
-    diagram_rows: usize,
-    vtk_frames: usize,
-) -> Value {
-    let s = &report.summary;
-    let scene_json = serde_json::to_value(&scene.table).unwrap_or(Value::Null);
-    json!({
-        "complete": report.complete,
-        "solver": "explicit",
-        "stop_reason": stop_name(report.stop),
-        "error": report.error.as_ref().map(|e| e.to_string()),
-        "e_eff_pa": finite_or_null(s.e_eff_pa),
-        "nu_eff": finite_or_null(s.nu_eff),
-        "e_eff_rel": finite_or_null(s.e_eff_pa / resolved.material.young_modulus_pa),
-        "fit_strain_window": s.fit_strain_window,
-        "fit_rows": s.fit_rows,
-        "max_kinetic_ratio": finite_or_null(s.max_kinetic_ratio),
-        "quasi_static": s.max_kinetic_ratio.is_nan() || s.max_kinetic_ratio < QUASI_STATIC_KINETIC_RATIO,
-        "strength_pa": finite_or_null(s.strength_pa),
-        "strain_at_peak": finite_or_null(s.strain_at_peak),
-        "peak_passed": s.peak_passed,
-        "strain_at_first_break": finite_or_null(s.strain_at_first_break),
-        "final_strain": finite_or_null(s.final_strain),
-        "broken_pairs": s.broken_pairs,
-        "porosity": s.porosity,
-        "n_automata": s.n_automata,
-        "n_pairs": s.n_pairs,
-        "steps": s.steps,
-        "dt_s": s.dt_s,
-        "dt_factor": s.dt_factor,
-        "velocity_m_s": s.velocity_m_s,
-        "ramp_time_s": s.ramp_time_s,
-        "stress_area_m2": s.stress_area_m2,
-        "loaded_length_m": s.loaded_length_m,
-        "wall_s": s.wall_s,
-        "automaton_steps_per_s": s.automaton_steps_per_s,
-        "threads": s.threads,
-        "seed": s.seed,
-        "surface_rule": s.surface_rule,
-        "rotation_law": s.rotation_law,
-        // JSON has no infinity: an uncapped friction is written as the scene writes it
-        "friction": if resolved.engine.friction.is_finite() {
-            json!(resolved.engine.friction)
-        } else {
-            json!("inf")
-        },
-        "predictor": s.predictor,
-        "memory_bytes_per_automaton": s.memory_bytes_per_automaton,
-        "diagram_rows": diagram_rows,
-        "vtk_frames": vtk_frames,
-        "stage_seconds": stage_json(report),
-        "sample": sample_json(sample),
-        "scene_source": scene.source,
-        "scene": scene_json,
-        "mca_version": env!("CARGO_PKG_VERSION"),
-    })
-}
-
-fn stage_json(report: &RunReport) -> Value {
-    serde_json::to_value(
-        report
-            .timers
-            .breakdown()
-            .iter()
-            .map(|(n, t)| (n.to_string(), *t))
-            .collect::<std::collections::BTreeMap<_, _>>(),
-    )
-    .unwrap_or(Value::Null)
-}
-
 fn print_summary(report: &RunReport, out: &Path) {
     let s = &report.summary;
     let status = if report.complete {
@@ -554,7 +323,7 @@ fn print_summary(report: &RunReport, out: &Path) {
     };
     println!(
         "run {status}: stopped by {} after {} steps ({:.1} s)",
-        stop_name(report.stop),
+        crate::job::stop_name(report.stop),
         s.steps,
         s.wall_s
     );

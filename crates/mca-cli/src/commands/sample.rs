@@ -5,10 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
-use serde_json::json;
+use mca_lattice::Sample;
 
-use crate::error::input_error;
+use crate::job::{SampleSummary, build_sample};
 use crate::scene::{SampleSection, Scene};
 
 #[derive(Args)]
@@ -36,65 +35,9 @@ pub fn execute(args: SampleArgs) -> Result<()> {
     Ok(())
 }
 
-/// Builds the sample of a `[sample]` section; range errors are input errors naming the key.
-pub fn build_sample(section: &SampleSection) -> Result<Sample> {
-    let packing = Packing::from_name(&section.packing).ok_or_else(|| {
-        input_error(format!(
-            "sample.packing = \"{}\" is unknown: allowed values are \"fcc\", \"sc\"",
-            section.packing
-        ))
-    })?;
-    let brick = BrickSpec {
-        packing,
-        diameter_m: section.diameter_m,
-        base: section.base,
-        height: section.height,
-    };
-    let pores = PoreSpec {
-        porosity: section.porosity,
-        seed: section.seed,
-        keep_loading_layers: section.keep_loading_layers,
-        pore_size: section.pore_size,
-        remove_fragments: section.remove_fragments,
-    };
-    Sample::build(brick, pores).map_err(|e| input_error(e.to_string()))
-}
-
-/// The sample's report as JSON (also embedded in run summaries).
+/// The sample's report as JSON (the `sample` object of run summaries).
 pub fn sample_json(sample: &Sample) -> serde_json::Value {
-    let r = &sample.report;
-    let p = &r.pores;
-    json!({
-        "packing": sample.brick.packing.name(),
-        "diameter_m": sample.brick.diameter_m,
-        "base": sample.brick.base,
-        "height": sample.brick.height,
-        "extent": sample.extent,
-        "width_m": sample.nominal_size_m[0],
-        "height_m": sample.nominal_size_m[2],
-        "nominal_area_m2": sample.nominal_area_m2(),
-        "n_sites": r.n_sites,
-        "n_pores": r.n_pores,
-        "n_fragment_automata": r.n_fragment_automata,
-        "n_automata": r.n_automata,
-        "n_pairs": r.n_pairs,
-        "porosity_target": r.porosity_target,
-        "porosity": r.porosity,
-        "seed": sample.pores.seed,
-        "pore_clusters": {
-            "n_clusters": p.n_clusters,
-            "largest_cluster": p.largest_cluster,
-            "spanning_x": p.spanning_axis[0],
-            "spanning_y": p.spanning_axis[1],
-            "spanning_z": p.spanning_axis[2],
-            "spanning_fraction": p.spanning_fraction,
-            "closed_fraction": p.closed_fraction,
-            "open_fraction": p.open_fraction,
-            "size_distribution": p.size_distribution.iter()
-                .map(|&(size, count)| json!({"size": size, "count": count}))
-                .collect::<Vec<_>>(),
-        },
-    })
+    serde_json::to_value(SampleSummary::of(sample)).unwrap_or(serde_json::Value::Null)
 }
 
 fn print_table(sample: &Sample, source: &str) {

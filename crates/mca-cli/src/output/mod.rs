@@ -3,4 +3,5 @@
 
 pub mod atomic;
 pub mod diagram;
+pub mod snapshot;
 pub mod vtk;

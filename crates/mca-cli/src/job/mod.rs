@@ -1,0 +1,369 @@
+//! The application layer: one typed pipeline from a scene to a summary,
+//! scene → [`Job::prepare`] (resolve, validate, build the sample) → the scene's solver
+//! (explicit dynamics or the static solve) → [`RunSummary`].
+//!
+//! Every entry point that runs a scene goes through here: `mca run`, `mca modulus`, the sweep,
+//! and every xtask command. What differs between them is only what they do with the
+//! observer (a CSV stream and a progress bar, a recorder, nothing) and where the summary goes.
+//!
+//! Owns: the order of the pipeline and the summary's content. Knows nothing about output
+//! directories, terminals or exit codes (the commands' business).
+
+mod summary;
+
+use anyhow::Result;
+use mca_core::compression::CompressionRun;
+use mca_core::{CoreError, Observer, RunReport, StaticReport, StopReason};
+use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
+
+pub use summary::{
+    ClusterCount, ExplicitFigures, PoreClusterSummary, RunSummary, SampleSummary, StaticFigures,
+};
+
+use crate::error::input_error;
+use crate::scene::{ResolvedRun, SampleSection, Scene, Solver};
+
+/// Above this ratio of kinetic to internal energy in the fit window the loading was not
+/// quasi-static, and E_eff is off the static equilibrium by more than 1 %: the ratio of
+/// healthy runs stays an order of magnitude below it, that of runs loaded too fast above it
+/// (measured: docs/stability-extremes.md).
+pub const QUASI_STATIC_KINETIC_RATIO: f64 = 0.05;
+
+/// A scene resolved, validated as far as its solver allows before running, with its sample.
+#[derive(Debug, Clone)]
+pub struct Job {
+    pub scene: Scene,
+    pub resolved: ResolvedRun,
+    pub sample: Sample,
+}
+
+impl Job {
+    /// Resolves the scene and builds its sample; bad input is an input error naming the key.
+    pub fn prepare(scene: Scene) -> Result<Job> {
+        let resolved = ResolvedRun::from_scene(&scene)?;
+        let sample = build_sample(&resolved.sample)?;
+        Ok(Job {
+            scene,
+            resolved,
+            sample,
+        })
+    }
+
+    /// Checks everything the solver checks before its first step or iteration, so that a
+    /// command can refuse bad input before it writes any file.
+    pub fn validate(&self) -> Result<()> {
+        match self.resolved.solver {
+            Solver::Explicit => self.compression().map(drop),
+            Solver::Static => self
+                .resolved
+                .material
+                .validate()
+                .and_then(|()| self.resolved.engine.validate())
+                .map_err(|e| input_error(e.to_string())),
+        }
+    }
+
+    /// The explicit compression of this job, validated (errors are input errors).
+    pub fn compression(&self) -> Result<CompressionRun<'_>> {
+        CompressionRun::new(
+            &self.sample,
+            &self.resolved.material,
+            &self.resolved.engine,
+            &self.resolved.loading,
+        )
+        .map_err(|e| input_error(e.to_string()))
+    }
+
+    /// The static solve of this job.
+    pub fn solve_static(&self) -> Result<StaticReport, CoreError> {
+        mca_core::solve_modulus(
+            &self.sample,
+            &self.resolved.material,
+            &self.resolved.engine,
+            &self.resolved.static_params,
+        )
+    }
+
+    /// Runs the scene's solver and returns its summary. The observer sees the explicit run's
+    /// rows and progress (a static solve has none). A run that fails after it started is a
+    /// summary with `complete: false` and its `error`, not an `Err`: what was computed is
+    /// kept. `Err` is bad input only.
+    pub fn run(&self, observer: &mut dyn Observer) -> Result<RunSummary> {
+        match self.resolved.solver {
+            Solver::Explicit => {
+                let run = self.compression()?;
+                let mut counted = CountRows {
+                    inner: observer,
+                    rows: 0,
+                };
+                let report = run.run(&mut counted);
+                Ok(self.explicit_summary(&report, counted.rows))
+            }
+            Solver::Static => {
+                self.validate()?;
+                Ok(self.static_summary(&self.solve_static()))
+            }
+        }
+    }
+
+    /// The summary of an explicit run that wrote `diagram_rows` rows (and no VTK frames:
+    /// a writer of frames sets `vtk_frames` itself).
+    pub fn explicit_summary(&self, report: &RunReport, diagram_rows: usize) -> RunSummary {
+        let s = &report.summary;
+        let e0 = self.resolved.material.young_modulus_pa;
+        RunSummary {
+            complete: report.complete,
+            solver: Solver::Explicit.name().to_string(),
+            stop_reason: stop_name(report.stop).to_string(),
+            error: report.error.as_ref().map(|e| e.to_string()),
+            e_eff_pa: s.e_eff_pa,
+            nu_eff: s.nu_eff,
+            e_eff_rel: s.e_eff_pa / e0,
+            strength_pa: s.strength_pa,
+            strain_at_peak: s.strain_at_peak,
+            peak_passed: Some(s.peak_passed),
+            porosity: s.porosity,
+            n_automata: s.n_automata,
+            n_pairs: s.n_pairs,
+            steps: s.steps,
+            stress_area_m2: s.stress_area_m2,
+            loaded_length_m: s.loaded_length_m,
+            wall_s: s.wall_s,
+            threads: s.threads,
+            seed: s.seed,
+            surface_rule: s.surface_rule.to_string(),
+            rotation_law: s.rotation_law.to_string(),
+            explicit: Some(ExplicitFigures {
+                fit_strain_window: s.fit_strain_window,
+                fit_rows: s.fit_rows,
+                max_kinetic_ratio: s.max_kinetic_ratio,
+                quasi_static: s.max_kinetic_ratio.is_nan()
+                    || s.max_kinetic_ratio < QUASI_STATIC_KINETIC_RATIO,
+                strain_at_first_break: s.strain_at_first_break,
+                final_strain: s.final_strain,
+                broken_pairs: s.broken_pairs,
+                dt_s: s.dt_s,
+                dt_factor: s.dt_factor,
+                velocity_m_s: s.velocity_m_s,
+                ramp_time_s: s.ramp_time_s,
+                automaton_steps_per_s: s.automaton_steps_per_s,
+                friction: self.resolved.engine.friction,
+                predictor: s.predictor.to_string(),
+                memory_bytes_per_automaton: s.memory_bytes_per_automaton,
+                diagram_rows,
+                vtk_frames: 0,
+                stage_seconds: report
+                    .timers
+                    .breakdown()
+                    .iter()
+                    .map(|(n, t)| (n.to_string(), *t))
+                    .collect(),
+            }),
+            static_solve: None,
+            sample: SampleSummary::of(&self.sample),
+            scene_source: self.scene.source.clone(),
+            scene: self.scene_value(),
+            mca_version: env!("CARGO_PKG_VERSION").to_string(),
+            run_id: None,
+            overrides: None,
+        }
+    }
+
+    /// The summary of a static solve: the modulus fields (strength and step fields are not
+    /// computed), the solver's own figures, the sample and the scene. A solve that failed
+    /// is a summary with `complete: false` and its error.
+    pub fn static_summary(&self, report: &Result<StaticReport, CoreError>) -> RunSummary {
+        let p = &self.resolved.static_params;
+        let e0 = self.resolved.material.young_modulus_pa;
+        let (r, error) = match report {
+            Ok(r) => (Some(r), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
+        let nan = f64::NAN;
+        RunSummary {
+            complete: r.is_some_and(|r| r.converged),
+            solver: Solver::Static.name().to_string(),
+            stop_reason: if r.is_some() { "converged" } else { "failed" }.to_string(),
+            error,
+            e_eff_pa: r.map_or(nan, |r| r.e_eff_pa),
+            nu_eff: r.map_or(nan, |r| r.nu_eff),
+            e_eff_rel: r.map_or(nan, |r| r.e_eff_pa / e0),
+            strength_pa: nan,
+            strain_at_peak: nan,
+            peak_passed: None,
+            porosity: r.map_or(self.sample.report.porosity, |r| r.porosity),
+            n_automata: r.map_or(self.sample.report.n_automata, |r| r.n_automata),
+            n_pairs: r.map_or(self.sample.report.n_pairs, |r| r.n_pairs),
+            steps: 0,
+            stress_area_m2: r.map_or(nan, |r| r.stress_area_m2),
+            loaded_length_m: r.map_or(self.sample.loaded_length_m, |r| r.loaded_length_m),
+            wall_s: r.map_or(nan, |r| r.wall_s),
+            threads: r.map_or(0, |r| r.threads),
+            seed: r.map_or(self.sample.pores.seed, |r| r.seed),
+            surface_rule: r
+                .map_or(self.resolved.engine.surface_rule.name(), |r| r.surface_rule)
+                .to_string(),
+            rotation_law: r
+                .map_or(self.resolved.engine.rotation_law.name(), |r| r.rotation_law)
+                .to_string(),
+            explicit: None,
+            static_solve: r.map(|r| StaticFigures {
+                applied_strain: p.strain,
+                static_method: r.method.to_string(),
+                iterations: r.iterations,
+                relative_residual: r.relative_residual,
+                tolerance: p.tolerance,
+                n_dof: r.n_dof,
+            }),
+            sample: SampleSummary::of(&self.sample),
+            scene_source: self.scene.source.clone(),
+            scene: self.scene_value(),
+            mca_version: env!("CARGO_PKG_VERSION").to_string(),
+            run_id: None,
+            overrides: None,
+        }
+    }
+
+    /// The resolved scene table as JSON (what the summary embeds and the sweep's cache compares).
+    pub fn scene_value(&self) -> serde_json::Value {
+        serde_json::to_value(&self.scene.table).unwrap_or(serde_json::Value::Null)
+    }
+}
+
+/// Builds the sample of a `[sample]` section; range errors are input errors naming the key.
+pub fn build_sample(section: &SampleSection) -> Result<Sample> {
+    let packing = Packing::from_name(&section.packing).ok_or_else(|| {
+        input_error(format!(
+            "sample.packing = \"{}\" is unknown: allowed values are \"fcc\", \"sc\"",
+            section.packing
+        ))
+    })?;
+    let brick = BrickSpec {
+        packing,
+        diameter_m: section.diameter_m,
+        base: section.base,
+        height: section.height,
+    };
+    let pores = PoreSpec {
+        porosity: section.porosity,
+        seed: section.seed,
+        keep_loading_layers: section.keep_loading_layers,
+        pore_size: section.pore_size,
+        remove_fragments: section.remove_fragments,
+    };
+    Sample::build(brick, pores).map_err(|e| input_error(e.to_string()))
+}
+
+/// The summary's name of a stop reason.
+pub fn stop_name(stop: StopReason) -> &'static str {
+    match stop {
+        StopReason::MaxStrain => "max_strain",
+        StopReason::StressDrop => "stress_drop",
+        StopReason::PastPeak => "past_peak",
+        StopReason::MaxSteps => "max_steps",
+        StopReason::Cancelled => "cancelled",
+        StopReason::NonFinite => "non_finite",
+    }
+}
+
+/// Forwards to an observer and counts the diagram rows it saw.
+struct CountRows<'a> {
+    inner: &'a mut dyn Observer,
+    rows: usize,
+}
+
+impl Observer for CountRows<'_> {
+    fn row(&mut self, r: &mca_core::DiagramRow) {
+        self.rows += 1;
+        self.inner.row(r);
+    }
+
+    fn progress(&mut self, p: &mca_core::Progress, state: &mca_core::State) -> mca_core::Control {
+        self.inner.progress(p, state)
+    }
+
+    fn finished(&mut self, state: &mca_core::State) {
+        self.inner.finished(state);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TINY: &str = r#"
+[sample]
+diameter_m = 1e-6
+base = 3
+height = 4
+porosity = 0.1
+[material]
+young_modulus_pa = 80e9
+poisson_ratio = 0.3
+density_kg_m3 = 6000
+strength_pa = inf
+[engine]
+threads = 1
+[loading]
+max_strain = 0.002
+"#;
+
+    fn job(sets: &[&str]) -> Job {
+        let mut scene = Scene::parse(TINY, "tiny".into()).unwrap();
+        scene
+            .apply_sets(&sets.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+            .unwrap();
+        Job::prepare(scene).unwrap()
+    }
+
+    /// What a summary writes it reads back unchanged, for both solvers: the figures of one
+    /// solver are present, the other's absent, and non-finite numbers survive as null.
+    #[test]
+    fn summaries_round_trip_through_their_json() {
+        for (sets, is_static) in [(&[][..], false), (&["run.solver=static"][..], true)] {
+            let written = job(sets).run(&mut mca_core::NoObserver).unwrap();
+            assert!(written.complete, "{:?}", written.error);
+            let text = written.to_json_text().unwrap();
+            let read: RunSummary = serde_json::from_str(&text).unwrap();
+            assert_eq!(read.to_json_text().unwrap(), text);
+            assert_eq!(read.static_solve.is_some(), is_static);
+            assert_eq!(read.explicit.is_some(), !is_static);
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            if is_static {
+                assert!(v["strength_pa"].is_null() && read.strength_pa.is_nan());
+                assert!(v.get("dt_s").is_none());
+            } else {
+                // nothing breaks at σc = inf: no first break, written as null
+                assert!(v["strain_at_first_break"].is_null());
+                assert!(read.explicit().unwrap().strain_at_first_break.is_nan());
+                assert!(v.get("iterations").is_none());
+            }
+        }
+    }
+
+    #[test]
+    fn an_uncapped_friction_is_written_as_the_scene_writes_it() {
+        let written = job(&[
+            "material.strength_pa=2e9",
+            "engine.friction=inf",
+            "loading.max_strain=0.001",
+        ])
+        .run(&mut mca_core::NoObserver)
+        .unwrap();
+        let text = written.to_json_text().unwrap();
+        assert!(text.contains("\"friction\": \"inf\""), "{text}");
+        let read: RunSummary = serde_json::from_str(&text).unwrap();
+        assert_eq!(read.explicit().unwrap().friction, f64::INFINITY);
+    }
+
+    #[test]
+    fn a_failed_static_solve_is_an_incomplete_summary_with_its_error() {
+        let job = job(&["run.solver=static", "static.max_iterations=1"]);
+        let summary = job.run(&mut mca_core::NoObserver).unwrap();
+        assert!(!summary.complete);
+        assert!(summary.error.as_deref().unwrap_or("").contains("static"));
+        assert_eq!(summary.stop_reason, "failed");
+        let read: RunSummary = serde_json::from_str(&summary.to_json_text().unwrap()).unwrap();
+        assert!(read.static_solve.is_none() && read.e_eff_pa.is_nan());
+    }
+}

@@ -1,0 +1,276 @@
+//! The typed summary of one run, the content of `summary.json` and of a sweep's
+//! `runs/<id>.json`: written by serde from [`RunSummary`] and read back into it, so that a
+//! renamed field is a compile error in every reader (xtask's figures, the sweep's cache), not
+//! an empty column.
+//!
+//! JSON has no NaN or infinity: a number that was not computed (the strength of a static
+//! solve, E_eff of a failed run) is written as `null` and read back as NaN, and an uncapped
+//! friction is written as the string `"inf"`, as a scene writes it.
+
+use std::collections::BTreeMap;
+
+use mca_lattice::Sample;
+use serde::{Deserialize, Serialize};
+
+/// One run's result. The fields every solver reports sit at the top; the explicit
+/// dynamics' own figures and the static solve's own figures are flattened into the same
+/// object, so `summary.json` stays one flat table whichever solver wrote it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// The run reached its stop criterion (explicit) or converged (static).
+    pub complete: bool,
+    /// "explicit" or "static".
+    pub solver: String,
+    /// Why the run stopped: `max_strain`, `stress_drop`, `past_peak`, `max_steps`,
+    /// `cancelled`, `non_finite`, or `converged` for a static solve.
+    pub stop_reason: String,
+    /// The error that ended a failed run.
+    pub error: Option<String>,
+    #[serde(with = "nullable")]
+    pub e_eff_pa: f64,
+    #[serde(with = "nullable")]
+    pub nu_eff: f64,
+    /// E_eff / E0 of the automaton material.
+    #[serde(with = "nullable")]
+    pub e_eff_rel: f64,
+    /// Peak stress (NaN for a static solve: not computed).
+    #[serde(with = "nullable")]
+    pub strength_pa: f64,
+    #[serde(with = "nullable")]
+    pub strain_at_peak: f64,
+    /// Whether the diagram went past its peak (None for a static solve).
+    pub peak_passed: Option<bool>,
+    #[serde(with = "nullable")]
+    pub porosity: f64,
+    pub n_automata: usize,
+    pub n_pairs: usize,
+    pub steps: u64,
+    #[serde(with = "nullable")]
+    pub stress_area_m2: f64,
+    #[serde(with = "nullable")]
+    pub loaded_length_m: f64,
+    #[serde(with = "nullable")]
+    pub wall_s: f64,
+    pub threads: usize,
+    pub seed: u64,
+    pub surface_rule: String,
+    pub rotation_law: String,
+    #[serde(flatten)]
+    pub explicit: Option<ExplicitFigures>,
+    #[serde(flatten)]
+    pub static_solve: Option<StaticFigures>,
+    /// The sample's report (as `mca sample --json` prints it).
+    pub sample: SampleSummary,
+    /// Where the scene came from (a path, "embedded default", a preset name).
+    pub scene_source: String,
+    /// The fully resolved scene table, after `--set` overrides.
+    pub scene: serde_json::Value,
+    pub mca_version: String,
+    /// A sweep's run id (absent outside sweeps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run_id: Option<String>,
+    /// A sweep run's `--set` overrides of the base scene (absent outside sweeps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub overrides: Option<Vec<String>>,
+}
+
+/// What only the explicit dynamics report: the fit window, the quasi-static check, the
+/// strength's context, the time stepping and its cost.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExplicitFigures {
+    pub fit_strain_window: [f64; 2],
+    pub fit_rows: usize,
+    /// Largest kinetic / internal energy over the fit window.
+    #[serde(with = "nullable")]
+    pub max_kinetic_ratio: f64,
+    /// `max_kinetic_ratio` below [`crate::job::QUASI_STATIC_KINETIC_RATIO`] (or not measured).
+    pub quasi_static: bool,
+    #[serde(with = "nullable")]
+    pub strain_at_first_break: f64,
+    #[serde(with = "nullable")]
+    pub final_strain: f64,
+    pub broken_pairs: usize,
+    #[serde(with = "nullable")]
+    pub dt_s: f64,
+    #[serde(with = "nullable")]
+    pub dt_factor: f64,
+    #[serde(with = "nullable")]
+    pub velocity_m_s: f64,
+    #[serde(with = "nullable")]
+    pub ramp_time_s: f64,
+    #[serde(with = "nullable")]
+    pub automaton_steps_per_s: f64,
+    /// μ_f of broken pairs (`"inf"` in JSON when uncapped).
+    #[serde(with = "friction")]
+    pub friction: f64,
+    pub predictor: String,
+    #[serde(with = "nullable")]
+    pub memory_bytes_per_automaton: f64,
+    pub diagram_rows: usize,
+    pub vtk_frames: usize,
+    /// Wall seconds per stage of the step.
+    pub stage_seconds: BTreeMap<String, f64>,
+}
+
+/// What only the static solve reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StaticFigures {
+    #[serde(with = "nullable")]
+    pub applied_strain: f64,
+    pub static_method: String,
+    pub iterations: usize,
+    #[serde(with = "nullable")]
+    pub relative_residual: f64,
+    #[serde(with = "nullable")]
+    pub tolerance: f64,
+    pub n_dof: usize,
+}
+
+/// The sample's report: geometry, counts, porosity and pore clusters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleSummary {
+    pub packing: String,
+    pub diameter_m: f64,
+    pub base: f64,
+    pub height: f64,
+    pub extent: [i32; 3],
+    pub width_m: f64,
+    pub height_m: f64,
+    pub nominal_area_m2: f64,
+    pub n_sites: usize,
+    pub n_pores: usize,
+    pub n_fragment_automata: usize,
+    pub n_automata: usize,
+    pub n_pairs: usize,
+    pub porosity_target: f64,
+    pub porosity: f64,
+    pub seed: u64,
+    pub pore_clusters: PoreClusterSummary,
+}
+
+/// The pore-cluster part of [`SampleSummary`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PoreClusterSummary {
+    pub n_clusters: usize,
+    pub largest_cluster: u32,
+    pub spanning_x: bool,
+    pub spanning_y: bool,
+    pub spanning_z: bool,
+    pub spanning_fraction: f64,
+    pub closed_fraction: f64,
+    pub open_fraction: f64,
+    pub size_distribution: Vec<ClusterCount>,
+}
+
+/// How many pore clusters have `size` sites.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClusterCount {
+    pub size: u32,
+    pub count: u32,
+}
+
+impl SampleSummary {
+    pub fn of(sample: &Sample) -> SampleSummary {
+        let r = &sample.report;
+        let p = &r.pores;
+        SampleSummary {
+            packing: sample.brick.packing.name().to_string(),
+            diameter_m: sample.brick.diameter_m,
+            base: sample.brick.base,
+            height: sample.brick.height,
+            extent: sample.extent,
+            width_m: sample.nominal_size_m[0],
+            height_m: sample.nominal_size_m[2],
+            nominal_area_m2: sample.nominal_area_m2(),
+            n_sites: r.n_sites,
+            n_pores: r.n_pores,
+            n_fragment_automata: r.n_fragment_automata,
+            n_automata: r.n_automata,
+            n_pairs: r.n_pairs,
+            porosity_target: r.porosity_target,
+            porosity: r.porosity,
+            seed: sample.pores.seed,
+            pore_clusters: PoreClusterSummary {
+                n_clusters: p.n_clusters,
+                largest_cluster: p.largest_cluster,
+                spanning_x: p.spanning_axis[0],
+                spanning_y: p.spanning_axis[1],
+                spanning_z: p.spanning_axis[2],
+                spanning_fraction: p.spanning_fraction,
+                closed_fraction: p.closed_fraction,
+                open_fraction: p.open_fraction,
+                size_distribution: p
+                    .size_distribution
+                    .iter()
+                    .map(|&(size, count)| ClusterCount { size, count })
+                    .collect(),
+            },
+        }
+    }
+}
+
+impl RunSummary {
+    /// The summary as the JSON text of `summary.json`: pretty-printed with its keys sorted
+    /// (through `serde_json::Value`, whose maps are ordered), so that files from any version of
+    /// this struct compare line by line.
+    pub fn to_json_text(&self) -> serde_json::Result<String> {
+        serde_json::to_string_pretty(&serde_json::to_value(self)?)
+    }
+
+    /// The explicit figures; None for a static solve.
+    pub fn explicit(&self) -> Option<&ExplicitFigures> {
+        self.explicit.as_ref()
+    }
+
+    /// Broken pairs at the end of the run (0 for a static solve: nothing can break).
+    pub fn broken_pairs(&self) -> usize {
+        self.explicit.as_ref().map_or(0, |e| e.broken_pairs)
+    }
+}
+
+/// f64 ↔ JSON number, with non-finite values as `null` (read back as NaN).
+mod nullable {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if x.is_finite() {
+            s.serialize_f64(*x)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
+/// Friction: a finite μ_f as a number, an uncapped one as `"inf"` (the scene's spelling).
+mod friction {
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if x.is_finite() {
+            s.serialize_f64(*x)
+        } else {
+            s.serialize_str("inf")
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Written {
+        Number(f64),
+        Text(String),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match Written::deserialize(d)? {
+            Written::Number(x) => Ok(x),
+            Written::Text(t) if t == "inf" => Ok(f64::INFINITY),
+            Written::Text(t) => Err(D::Error::custom(format!(
+                "friction = \"{t}\": expected a number or \"inf\""
+            ))),
+        }
+    }
+}
