@@ -4,7 +4,7 @@
 //! shear and moment resistance in compression, the loading velocity, the relative-rotation law,
 //! the brick size) and reports the strength, the strain at the peak and the strain the diagram
 //! needs after its peak to fall below half the peak (the paper's "sharp drop" for C ≤ 30 %).
-//! The quick preset writes `docs/brittle-diagrams.md`; the smoke preset (a seconds-long
+//! The quick preset writes `docs/reports/brittle-diagrams.md`; the smoke preset (a seconds-long
 //! variant, run by `cargo test -p xtask`) only `target/repro/brittle-study/report.md`.
 
 use std::fmt::Write as _;
@@ -325,7 +325,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     }
     common::write_report(out, &md)?;
     if preset_name == "quick" {
-        let docs = common::workspace_root().join("docs");
+        let docs = common::reports_dir();
         std::fs::create_dir_all(docs.join("img"))?;
         let mut text = md.clone();
         for key in PLOTTED {
@@ -336,7 +336,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             }
         }
         std::fs::write(docs.join("brittle-diagrams.md"), text)?;
-        eprintln!("wrote docs/brittle-diagrams.md");
+        eprintln!("wrote docs/reports/brittle-diagrams.md");
     }
     Ok(())
 }

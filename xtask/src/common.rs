@@ -20,6 +20,12 @@ pub fn workspace_root() -> PathBuf {
         .to_path_buf()
 }
 
+/// Where generated reports go: docs/reports/ (docs/ itself holds the documentation written by
+/// hand), each report headed by the command that regenerates it.
+pub fn reports_dir() -> PathBuf {
+    workspace_root().join("docs/reports")
+}
+
 /// A representative sample size for porosities up to `max_porosity`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -252,7 +252,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     writeln!(md, "\n![Fig. 7](fig7.png)")?;
     common::write_report(out, &md)?;
     if preset_name == "paper" {
-        let docs = common::workspace_root().join("docs");
+        let docs = common::reports_dir();
         std::fs::create_dir_all(docs.join("img"))?;
         std::fs::copy(out.join("fig7.png"), docs.join("img/paper_fig7.png"))?;
         let text = format!(
@@ -260,7 +260,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             md.replace("](fig7.png)", "](img/paper_fig7.png)")
         );
         std::fs::write(docs.join("fig7-paper.md"), text)?;
-        eprintln!("wrote docs/fig7-paper.md");
+        eprintln!("wrote docs/reports/fig7-paper.md");
     }
     Ok(())
 }

@@ -406,10 +406,10 @@ fn peak_table(results: &[SweepResult]) -> String {
     s
 }
 
-/// Copies a paper-preset report and its pictures into docs/ (docs/FIGURE-PRESET.md, pictures in
-/// docs/img/), so that the paper-protocol results are part of the documentation.
+/// Copies a paper-preset report and its pictures into docs/reports/ (as `<figure>-<preset>.md`, pictures in
+/// docs/reports/img/), so that the paper-protocol results are part of the documentation.
 fn publish(out: &Path, figure: &str, preset: &str, md: &str) -> Result<()> {
-    let docs = common::workspace_root().join("docs");
+    let docs = common::reports_dir();
     let img = docs.join("img");
     std::fs::create_dir_all(&img)?;
     let mut text = md.to_string();

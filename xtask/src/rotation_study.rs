@@ -3,7 +3,7 @@
 //! the Eq. 14 law (k = G_i + G_j, the default) and the harmonic-mean law of the MCA authors'
 //! public code (k = G_iG_j/(G_i + G_j)), each porous brick divided by the solid brick of the
 //! same size and law, beside the paper's Eq. 15 curve. With the default arguments it writes
-//! `docs/rotation-law.md`; any other choice only `target/repro/rotation-study/report.md` (the
+//! `docs/reports/rotation-law.md`; any other choice only `target/repro/rotation-study/report.md` (the
 //! smoke test's use).
 
 use std::fmt::Write as _;
@@ -125,8 +125,8 @@ pub fn run(out: &Path, base: f64, seeds: &[u64], threads: usize) -> Result<()> {
     }
     std::fs::write(out.join("report.md"), &md)?;
     if base == DEFAULT_BASE && seeds == DEFAULT_SEEDS {
-        std::fs::write(root.join("docs/rotation-law.md"), &md)?;
-        eprintln!("wrote docs/rotation-law.md");
+        std::fs::write(root.join("docs/reports/rotation-law.md"), &md)?;
+        eprintln!("wrote docs/reports/rotation-law.md");
     }
     eprintln!("wrote {}", out.join("report.md").display());
     Ok(())

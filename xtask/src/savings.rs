@@ -9,7 +9,7 @@
 //!   (`sample.remove_fragments`, the default) against simulating them;
 //! - the modulus from the static solver against the explicit elastic loading.
 //!
-//! Writes `target/repro/savings/report.md` and `docs/savings.md`.
+//! Writes `target/repro/savings/report.md` and `docs/reports/savings.md`.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -172,7 +172,7 @@ pub fn run(out: &Path) -> Result<()> {
     }
     md.push_str("\nOutputs are computed only when asked for: VTK snapshots only with `--vtk` / `output.vtk_every_steps`, the static path writes no diagram, and sweeps keep the diagram of each run but no snapshots.\n");
     std::fs::write(out.join("report.md"), &md)?;
-    std::fs::write(common::workspace_root().join("docs/savings.md"), &md)?;
+    std::fs::write(common::workspace_root().join("docs/reports/savings.md"), &md)?;
     print!("{md}");
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! `cargo xtask solver-check [--repeats N] [--threads T]`: the quasi-static path against the
 //! explicit path, side by side in one process, on the solid 10 µm brick and a C = 0.3, 30 µm
-//! sample (issue 6's acceptance): E_eff, ν_eff, and the median wall time of N repeats of each.
-//! Writes `target/repro/solver-check/report.md` and `docs/solver-check.md`.
+//! sample: E_eff, ν_eff, and the median wall time of N repeats of each.
+//! Writes `target/repro/solver-check/report.md` and `docs/reports/solver-check.md`.
 //!
 //! The explicit run is the cheapest explicit modulus run a user would do (elastic only, loaded to
 //! 0.4 % strain, as the Fig. 9 presets do); a run to fracture costs several times more.
@@ -109,13 +109,13 @@ pub fn run(out: &Path, repeats: usize, threads: usize) -> Result<()> {
         )?;
     }
     md.push_str(
-        "\nThe acceptance of issue 6 is |ΔE| ≤ 1 % on both samples and a speed-up of at least 20× on the 30 µm one.\n",
+        "\nThe target is |ΔE| ≤ 1 % on both samples and a speed-up of at least 20× on the 30 µm one.\n",
     );
     std::fs::write(out.join("report.md"), &md)?;
-    std::fs::write(root.join("docs/solver-check.md"), &md)?;
+    std::fs::write(root.join("docs/reports/solver-check.md"), &md)?;
     print!("{md}");
     eprintln!(
-        "wrote {} and docs/solver-check.md",
+        "wrote {} and docs/reports/solver-check.md",
         out.join("report.md").display()
     );
     Ok(())

@@ -1,9 +1,9 @@
 //! `cargo xtask surface-study [--bases 5,10,15,20] [--threads T]`: the free-surface rules of
 //! docs/model.md on solid ZrO2 fcc bricks (height 1.5 × base), explicit and static side by side,
 //! with the bulk extrapolated from bases 10–20 and the end-layer study (static, heights 15–60 d).
-//! Issue 3's acceptance: E_eff and ν_eff extrapolated linearly in 1/width from bases 10, 15, 20
+//! The targets: E_eff and ν_eff extrapolated linearly in 1/width from bases 10, 15, 20
 //! within 0.5 % of E0 and 0.005 of ν, and the surface effect no worse than the reference code's.
-//! With the default bases it writes `docs/surface-rules.md`; any other set only
+//! With the default bases it writes `docs/reports/surface-rules.md`; any other set only
 //! `target/repro/surface-study/report.md` (the smoke test's use).
 
 use std::fmt::Write as _;
@@ -27,11 +27,12 @@ const RULES: &[&str] = &[
 /// The default bases (d) of the table.
 pub const DEFAULT_BASES: &[f64] = &[5.0, 10.0, 15.0, 20.0];
 
-/// The bases of the extrapolation (issue 3: linear in 1/width through 10, 15 and 20).
+/// The bases of the extrapolation (linear in 1/width through 10, 15 and 20).
 const EXTRAPOLATION_BASES: &[f64] = &[10.0, 15.0, 20.0];
 
-/// LIGGGHTS-MCA, run by the issue's author on the same bricks (issue 3; base 5 from
-/// mca-model.md "Open points" 1): (base, E_eff/E0, ν_eff).
+/// The reference code (LIGGGHTS-MCA, the authors' public code) run on the same bricks with
+/// the same loading: (base, E_eff/E0, ν_eff). External reference data, like the paper's
+/// parameters: they do not change when this code does.
 const REFERENCE_CODE: &[(f64, f64, f64)] = &[
     (5.0, 0.816, 0.261),
     (10.0, 0.909, 0.283),
@@ -182,7 +183,7 @@ pub fn run(out: &Path, bases: &[f64], threads: usize) -> Result<()> {
         String::from("# Free-surface rules: E_eff and ν_eff of solid bricks against size\n\n");
     writeln!(
         md,
-        "`cargo xtask surface-study --threads {threads}`; {}. Solid ZrO2 fcc bricks (E0 = 80 GPa, ν = 0.3, d = 1 µm), height 1.5 × base, free lateral faces, frictionless loaded end layers. Explicit: loaded at 0.5 m/s to 0.2 % strain (ramp 10 h/c_p, dt 0.5 R/c_p, E_eff fitted after the ramp); static: `mca modulus` (strain 1e-4). Each cell is E_eff/E0 / ν_eff. The rules are described in docs/model.md \"Free surfaces\"; the reference code's column is LIGGGHTS-MCA on the same bricks (issue 3, mca-model.md).\n",
+        "`cargo xtask surface-study --threads {threads}`; {}. Solid ZrO2 fcc bricks (E0 = 80 GPa, ν = 0.3, d = 1 µm), height 1.5 × base, free lateral faces, frictionless loaded end layers. Explicit: loaded at 0.5 m/s to 0.2 % strain (ramp 10 h/c_p, dt 0.5 R/c_p, E_eff fitted after the ramp); static: `mca modulus` (strain 1e-4). Each cell is E_eff/E0 / ν_eff. The rules are described in docs/model.md \"Free surfaces\"; the reference code's column is LIGGGHTS-MCA (the authors' public code) on the same bricks.\n",
         common::provenance()
     )?;
     let explicit_rows: Vec<&SizeRows> = table.iter().map(|t| &t.1).collect();
@@ -210,7 +211,7 @@ pub fn run(out: &Path, bases: &[f64], threads: usize) -> Result<()> {
     acceptance.extend(bulk.map(|b| ("static", b)));
     // the surface effect against the reference code, default rule
     let default = table.last().expect("rules"); // face-area
-    md.push_str("\n## Acceptance (issue 3), default rule `face-area`\n\n");
+    md.push_str("\n## Targets, default rule `face-area`\n\n");
     for (label, b) in &acceptance {
         let holds = (b.e_rel - 1.0).abs() <= 0.005 && (b.nu - nu0).abs() <= 0.005;
         writeln!(
@@ -271,8 +272,8 @@ pub fn run(out: &Path, bases: &[f64], threads: usize) -> Result<()> {
     )?;
     std::fs::write(out.join("report.md"), &md)?;
     if bases == DEFAULT_BASES {
-        std::fs::write(root.join("docs/surface-rules.md"), &md)?;
-        eprintln!("wrote docs/surface-rules.md");
+        std::fs::write(root.join("docs/reports/surface-rules.md"), &md)?;
+        eprintln!("wrote docs/reports/surface-rules.md");
     }
     print!("{md}");
     eprintln!("wrote {}", out.join("report.md").display());

@@ -2,7 +2,7 @@
 //! (C ≥ 0.4), where the Fig. 9 paper preset lies above the paper's Eq. 15. Each candidate is
 //! measured on its own: the size convergence of E/E_solid, the removal of load-free fragments,
 //! the pore-free loading layers, and the strain window of E in runs to fracture. The quick
-//! preset writes `docs/high-porosity.md`; the smoke preset (seconds, `cargo test -p xtask`) only
+//! preset writes `docs/reports/high-porosity.md`; the smoke preset (seconds, `cargo test -p xtask`) only
 //! `target/repro/tail-study/report.md`.
 
 use std::fmt::Write as _;
@@ -234,7 +234,7 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
     }
     common::write_report(out, &md)?;
     if preset_name == "quick" {
-        let path = common::workspace_root().join("docs/high-porosity.md");
+        let path = common::workspace_root().join("docs/reports/high-porosity.md");
         std::fs::write(&path, &md)?;
         eprintln!("wrote {}", path.display());
     }

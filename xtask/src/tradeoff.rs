@@ -4,7 +4,7 @@
 //! number of seeds); each run's E_eff and strength are compared with the reference run of the
 //! same sample, and the cost is its wall time. Writes `data.csv`, `table.md`, two Pareto plots
 //! (error against seconds) and `speed-accuracy.md`; the quick preset also refreshes
-//! `docs/speed-accuracy.md` and its pictures.
+//! `docs/reports/speed-accuracy.md` and its pictures.
 //!
 //! The reference is the slowest, most careful setting of the preset; its own convergence is
 //! shown by a second run with half of that care (`reference_check`).
@@ -450,7 +450,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
 
     if preset_name == "quick" {
         let root = common::workspace_root();
-        let img = root.join("docs/img");
+        let img = root.join("docs/reports/img");
         std::fs::create_dir_all(&img)?;
         for name in ["tradeoff_e.png", "tradeoff_strength.png"] {
             std::fs::copy(out.join(name), img.join(name))?;
@@ -476,8 +476,8 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             md.replace("](tradeoff_", "](img/tradeoff_"),
             extremes
         );
-        std::fs::write(root.join("docs/speed-accuracy.md"), doc)?;
-        eprintln!("wrote docs/speed-accuracy.md");
+        std::fs::write(root.join("docs/reports/speed-accuracy.md"), doc)?;
+        eprintln!("wrote docs/reports/speed-accuracy.md");
     }
     Ok(())
 }
@@ -682,17 +682,17 @@ porous network has already softened. On the C = 0.5 sample of the quick preset (
 material.strength_pa=inf --set loading.max_strain=S`), the explicit E_eff is 3.56 / 3.32 /
 3.14 GPa for S = 0.4 / 1 / 2.5 %, against 3.46 GPa from `mca modulus` on the same sample; at
 small strain the two paths agree within 0.3 % (`cargo xtask solver-check`,
-[docs/solver-check.md](solver-check.md)). So at high porosity E_eff needs its strain
+[docs/reports/solver-check.md](solver-check.md)). So at high porosity E_eff needs its strain
 window stated, and the static path is the unambiguous small-strain value.
 
-The engine is undamped by design (mca-model.md §8): there is no damping knob to study. Pores
+The engine is undamped by design (docs/model.md, "Damping"): there is no damping knob to study. Pores
 disconnected from the loading path are removed before the run (`sample.remove_fragments`, on by
 default), elastic-only scenes (`material.strength_pa = inf`, `fracture.criterion = \"none\"`)
 skip the fracture stage, and strength runs stop 1 % strain past the peak
 (`loading.stop_strain_past_peak`) or once the stress has fallen below
 `loading.stop_drop_fraction` of it. `cargo xtask savings` measures each of these
-([docs/savings.md](savings.md)); `cargo xtask solver-check` compares the static and explicit
-moduli side by side ([docs/solver-check.md](solver-check.md)).
+([docs/reports/savings.md](savings.md)); `cargo xtask solver-check` compares the static and explicit
+moduli side by side ([docs/reports/solver-check.md](solver-check.md)).
 ";
 
 #[cfg(test)]

@@ -319,7 +319,7 @@ impl ResolvedRun {
                 "engine.friction is required when pairs can break (material.strength_pa finite, \
                  fracture.criterion not \"none\", explicit solver): the Coulomb coefficient μ_f \
                  of broken pairs in contact, >= 0 or inf. The paper gives no value; the shipped \
-                 scenes use 0, the MCA authors' public code 0.3 (docs/brittle-diagrams.md)",
+                 scenes use 0, the MCA authors' public code 0.3 (docs/reports/brittle-diagrams.md)",
             ));
         }
         Ok(ResolvedRun {

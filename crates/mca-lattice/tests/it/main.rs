@@ -24,8 +24,8 @@ fn pores(porosity: f64, seed: u64) -> PoreSpec {
 
 #[test]
 fn brick_sizes_match_the_reference_code_bricks() {
-    // LIGGGHTS-MCA's solid ZrO2 bricks (mca-model.md, Open points 1): base 5/10/15/20 d at
-    // height 1.5 × base hold 270 / 2058 / 7056 / 16464 automata.
+    // The reference code's (LIGGGHTS-MCA's) solid ZrO2 bricks, docs/model.md "Free surfaces":
+    // base 5/10/15/20 d at height 1.5 × base hold 270 / 2058 / 7056 / 16464 automata.
     for (base, n) in [(5.0, 270), (10.0, 2058), (15.0, 7056), (20.0, 16464)] {
         let s = Sample::solid(spec(Packing::Fcc, base, 1.5 * base)).unwrap();
         assert_eq!(s.len(), n, "base {base}");
