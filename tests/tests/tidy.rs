@@ -145,7 +145,9 @@ fn text_files() -> Vec<PathBuf> {
     }
     let root = workspace_root();
     let mut files = Vec::new();
-    for dir in ["crates", "xtask", "tests", "docs", "configs", "examples", ".github"] {
+    for dir in [
+        "crates", "xtask", "tests", "docs", "configs", "examples", ".github",
+    ] {
         walk(&root.join(dir), &mut files);
     }
     for top in ["README.md", "ARCHITECTURE.md", "Cargo.toml"] {
@@ -160,7 +162,14 @@ fn text_files() -> Vec<PathBuf> {
 /// Templates (`configs/repro/<figure>-<preset>.toml`) end before their placeholder and have
 /// no extension, so they are not taken as paths.
 fn cited_paths(text: &str) -> Vec<String> {
-    const ROOTS: [&str; 6] = ["docs/", "configs/", "crates/", "xtask/", "tests/", "examples/"];
+    const ROOTS: [&str; 6] = [
+        "docs/",
+        "configs/",
+        "crates/",
+        "xtask/",
+        "tests/",
+        "examples/",
+    ];
     const EXTENSIONS: [&str; 9] = [
         ".md", ".toml", ".rs", ".csv", ".json", ".png", ".svg", ".py", ".sh",
     ];
@@ -221,7 +230,9 @@ fn every_cited_path_resolves_inside_the_repository() {
         if file != this_file {
             for o in &outside {
                 if text.contains(o.as_str()) {
-                    broken.push(format!("{name}: cites `{o}`, which is outside the repository"));
+                    broken.push(format!(
+                        "{name}: cites `{o}`, which is outside the repository"
+                    ));
                 }
             }
         }
@@ -245,7 +256,11 @@ fn every_cited_path_resolves_inside_the_repository() {
             }
         }
     }
-    assert!(broken.is_empty(), "broken citations:\n{}", broken.join("\n"));
+    assert!(
+        broken.is_empty(),
+        "broken citations:\n{}",
+        broken.join("\n")
+    );
 }
 
 /// Code and docs carry no tracker ids: an issue number or an "open point" label means

@@ -172,7 +172,10 @@ pub fn run(out: &Path) -> Result<()> {
     }
     md.push_str("\nOutputs are computed only when asked for: VTK snapshots only with `--vtk` / `output.vtk_every_steps`, the static path writes no diagram, and sweeps keep the diagram of each run but no snapshots.\n");
     std::fs::write(out.join("report.md"), &md)?;
-    std::fs::write(common::workspace_root().join("docs/reports/savings.md"), &md)?;
+    std::fs::write(
+        common::workspace_root().join("docs/reports/savings.md"),
+        &md,
+    )?;
     print!("{md}");
     Ok(())
 }

@@ -685,7 +685,7 @@ small strain the two paths agree within 0.3 % (`cargo xtask solver-check`,
 [docs/reports/solver-check.md](solver-check.md)). So at high porosity E_eff needs its strain
 window stated, and the static path is the unambiguous small-strain value.
 
-The engine is undamped by design (docs/model.md, "Damping"): there is no damping knob to study. Pores
+The engine is undamped by design (docs/model.md, \"Damping\"): there is no damping knob to study. Pores
 disconnected from the loading path are removed before the run (`sample.remove_fragments`, on by
 default), elastic-only scenes (`material.strength_pa = inf`, `fracture.criterion = \"none\"`)
 skip the fracture stage, and strength runs stop 1 % strain past the peak
