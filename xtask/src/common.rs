@@ -232,13 +232,8 @@ pub fn fit_law(
 /// The paper's Eq. 15 for the modulus, E/E0 = (1 − C/0.7213)^1.9026 (Fig. 9a), the reference
 /// curve of the modulus studies.
 pub fn paper_modulus_eq15(c: f64) -> f64 {
-    eval_law(LawKind::Power, &[0.7213, 1.9026], c)
-}
-
-/// Evaluates a normalised law with the parameters of a report.
-pub fn eval_law(kind: LawKind, p: &[f64], c: f64) -> f64 {
     use mca_fit::Model;
-    Law::normalised(kind).value(c, p)
+    Law::normalised(LawKind::Power).value(c, &[0.7213, 1.9026])
 }
 
 /// A row of the report table: parameter · paper · ours ± stderr · ratio.

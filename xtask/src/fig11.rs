@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::Result;
-use mca_fit::LawKind;
+use mca_fit::{Law, LawKind, Model};
 
 use crate::common;
 use crate::plot::{Figure, PALETTE, Series, save};
@@ -49,7 +49,7 @@ pub fn run(
             let p = f.params.clone();
             series.push(Series::curve(
                 format!("{name} our Eq. 15"),
-                move |c| common::eval_law(LawKind::Power, &p, c),
+                move |c| Law::normalised(LawKind::Power).value(c, &p),
                 0.0,
                 0.65,
                 PALETTE[2 * k],
@@ -63,7 +63,7 @@ pub fn run(
         series.push(
             Series::curve(
                 format!("{name} paper Eq. 15"),
-                move |c| common::eval_law(LawKind::Power, &paper, c),
+                move |c| Law::normalised(LawKind::Power).value(c, &paper),
                 0.0,
                 0.65,
                 PALETTE[2 * k + 1],

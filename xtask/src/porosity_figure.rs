@@ -12,7 +12,7 @@ use std::path::Path;
 use anyhow::Result;
 use mca_cli::job::RunSummary;
 use mca_cli::sweep::SweepResult;
-use mca_fit::{FitOptions, FitReport, Law, LawKind, fit_change_point};
+use mca_fit::{FitOptions, FitReport, Law, LawKind, Model, fit_change_point};
 use serde_json::{Value, json};
 
 use crate::common::{self, Preset};
@@ -220,7 +220,7 @@ pub fn run(
             let hi = law.range.1.min(max_c);
             series.push(Series::curve(
                 format!("{} fit", law.label),
-                move |c| ln(common::eval_law(kind, &p, c)),
+                move |c| ln(Law::normalised(kind).value(c, &p)),
                 law.range.0,
                 hi,
                 PALETTE[1 + k % 5],
@@ -233,7 +233,7 @@ pub fn run(
     series.push(
         Series::curve(
             format!("paper {}", first.label),
-            move |c| ln(common::eval_law(kind, &paper, c)),
+            move |c| ln(Law::normalised(kind).value(c, &paper)),
             0.0,
             max_c,
             PALETTE[4],
@@ -304,7 +304,7 @@ pub fn run(
         spec.laws[0].label, paper_curve[0], paper_curve[1], spec.symbol, spec.laws[0].label
     )?;
     for p in &points {
-        let paper = common::eval_law(spec.laws[0].kind, &paper_curve, p.0);
+        let paper = Law::normalised(spec.laws[0].kind).value(p.0, &paper_curve);
         writeln!(
             md,
             "| {:.3} | {:.4} | {:.4} | {} | {paper:.4} | {:+.1} % |",

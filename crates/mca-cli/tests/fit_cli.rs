@@ -328,3 +328,35 @@ fn eq17_recovers_the_paper_parameters_from_noise_free_data() {
         );
     }
 }
+
+/// A quoted field may hold the delimiter (a column named "porosity, C" and a label column
+/// with commas): the columns stay where the header puts them, and the fit is the same as
+/// on the plain file.
+#[test]
+fn quoted_fields_with_commas_keep_their_columns() {
+    let law = |c: f64| (1.0 - c / 0.7213).powf(1.9026);
+    let mut plain = String::from("C,E\n");
+    let mut quoted = String::from("\"sample, as built\",\"porosity, C\",E\n");
+    for k in 0..8 {
+        let c = 0.05 * k as f64;
+        plain.push_str(&format!("{c},{}\n", law(c)));
+        quoted.push_str(&format!("\"brick {k}, seed 1\",{c},{}\n", law(c)));
+    }
+    let fit = |path: PathBuf, x: &str| {
+        json_of(&mca(&[
+            "fit",
+            path.to_str().unwrap(),
+            "--model",
+            "power",
+            "--x",
+            x,
+            "--y",
+            "E",
+            "--json",
+        ]))
+    };
+    let a = fit(write_csv(&plain), "C");
+    let b = fit(write_csv(&quoted), "porosity, C");
+    assert_eq!(a["params"], b["params"]);
+    assert!((b["params"]["Cmax"].as_f64().unwrap() - 0.7213).abs() < 1e-6);
+}

@@ -319,12 +319,48 @@ fn parse_range(s: &str) -> anyhow::Result<(f64, f64)> {
     Ok((lo, hi))
 }
 
-fn split_fields(line: &str, delim: Option<char>) -> Vec<String> {
-    let unquote = |f: &str| f.trim().trim_matches('"').trim().to_string();
-    match delim {
-        Some(d) => line.split(d).map(unquote).collect(),
-        None => line.split_whitespace().map(unquote).collect(),
+/// The rows of a table as (line number, fields), blank lines and `#` comments skipped. Comma-,
+/// tab- or semicolon-separated tables (the delimiter is the first of these in the header row)
+/// are read by the csv crate, so a quoted field may hold the delimiter; any other table is
+/// split at whitespace.
+fn table_rows(text: &str, shown: &str) -> anyhow::Result<Vec<(usize, Vec<String>)>> {
+    let header_line = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .unwrap_or("");
+    let Some(delim) = [b',', b'\t', b';']
+        .into_iter()
+        .find(|&d| header_line.as_bytes().contains(&d))
+    else {
+        return Ok(text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, l.trim()))
+            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'))
+            .map(|(i, l)| {
+                let unquote = |f: &str| f.trim_matches('"').to_string();
+                (i, l.split_whitespace().map(unquote).collect())
+            })
+            .collect());
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .delimiter(delim)
+        .comment(Some(b'#'))
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| input_error(format!("{shown}: {e}")))?;
+        if record.iter().all(str::is_empty) {
+            continue;
+        }
+        let line = record.position().map_or(0, |p| p.line() as usize);
+        rows.push((line, record.iter().map(str::to_string).collect()));
     }
+    Ok(rows)
 }
 
 /// Finds a column by header name, else by 1-based number.
@@ -347,18 +383,10 @@ fn read_table(path: &Path, args: &FitArgs, range: Option<(f64, f64)>) -> anyhow:
     let shown = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .map_err(|e| input_error(format!("cannot read {shown}: {e}")))?;
-    let mut rows = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let Some((_, header_line)) = rows.next() else {
+    let mut rows = table_rows(&text, &shown)?.into_iter();
+    let Some((_, header)) = rows.next() else {
         return Err(input_error(format!("{shown} is empty (no header row)")));
     };
-    let delim = [',', '\t', ';']
-        .into_iter()
-        .find(|&d| header_line.contains(d));
-    let header = split_fields(header_line, delim);
     let ix = match &args.x {
         Some(s) => column(&header, s, "--x", &shown)?,
         None => 0,
@@ -390,9 +418,8 @@ fn read_table(path: &Path, args: &FitArgs, range: Option<(f64, f64)>) -> anyhow:
         y_name: header[iy].clone(),
     };
     let mut any_row = false;
-    for (line_no, line) in rows {
+    for (line_no, fields) in rows {
         any_row = true;
-        let fields = split_fields(line, delim);
         let get = |i: usize| -> anyhow::Result<f64> {
             let name = &header[i];
             let f = fields.get(i).ok_or_else(|| {
