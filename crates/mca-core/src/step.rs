@@ -131,11 +131,12 @@ impl StepConstants {
         predictor: Predictor,
         fracture: Fracture,
     ) -> Self {
+        let normal = NormalLaw::new(material, radius);
         StepConstants {
             dt,
-            g_over_r: material.shear_modulus() / radius,
+            g_over_r: normal.stiffness().g_over_r,
             many_body: material.many_body_coefficient(),
-            normal: NormalLaw::new(material, radius),
+            normal,
             shear: ShearLaw::new(material),
             rotation: RotationLaw::new(material),
             contact: CoulombContact { friction, radius },

@@ -3,9 +3,17 @@
 //! onto the plane ⊥ n, then incremented by Δτ = 2G_iG_j/(q_ij G_j + q_ji G_i) Δu^t with
 //! Δu^t = [r Δφ − q_ij Δθ_i − q_ji Δθ_j] × n (one material: 2G/(q_ij + q_ji) Δu^t = 2G Δu^t / r),
 //! evaluated with the midpoint direction in the rotation term (see [`ShearLaw::increment`]).
+//!
+//! This file is the one definition of the shear stiffness 2G ([`linear_stiffness`]): the
+//! explicit step and the quasi-static operator both take it from here.
 
 use crate::material::Material;
 use crate::state::{add, cross, dot, scale, sub};
+
+/// The shear stiffness 2G (Pa) of `material`: for one material Δτ = (2G/r) Δu^t.
+pub fn linear_stiffness(material: &Material) -> f64 {
+    2.0 * material.shear_modulus()
+}
 
 /// Constants of the shear law.
 #[derive(Debug, Clone, Copy)]
@@ -16,7 +24,7 @@ pub struct ShearLaw {
 impl ShearLaw {
     pub fn new(material: &Material) -> ShearLaw {
         ShearLaw {
-            two_g: 2.0 * material.shear_modulus(),
+            two_g: linear_stiffness(material),
         }
     }
 
