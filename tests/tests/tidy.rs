@@ -196,6 +196,22 @@ fn cited_paths(text: &str) -> Vec<String> {
     found
 }
 
+/// Bare page names a text cites (`surface-rules.md`): a name of word characters and dashes
+/// ending in `.md`.
+fn cited_pages(text: &str) -> Vec<String> {
+    text.match_indices(".md")
+        .filter(|(k, _)| {
+            !text[k + 3..].starts_with(|c: char| c.is_ascii_alphanumeric() || c == '_')
+        })
+        .filter_map(|(k, _)| {
+            let start = text[..k]
+                .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+                .map_or(0, |i| i + 1);
+            (start < k).then(|| text[start..k + 3].to_string())
+        })
+        .collect()
+}
+
 /// Relative Markdown link targets of a page: `[text](target)` without a scheme or anchor only.
 fn relative_links(text: &str) -> Vec<String> {
     text.match_indices("](")
@@ -221,6 +237,14 @@ fn every_cited_path_resolves_inside_the_repository() {
         ["mca-", "model.md"].concat(),
         ["DEVELOPERS", ".md"].concat(),
     ];
+    // every page name a text may cite bare (`model.md`): the Markdown files of the repository
+    // (and the names of the reports the xtask commands write under target/)
+    let mut pages: std::collections::BTreeSet<String> = text_files()
+        .iter()
+        .filter_map(|f| f.file_name()?.to_str().map(str::to_string))
+        .filter(|n| n.ends_with(".md"))
+        .collect();
+    pages.extend(["report.md", "table.md"].map(String::from));
     let mut broken = Vec::new();
     for file in text_files() {
         let Ok(text) = std::fs::read_to_string(&file) else {
@@ -242,6 +266,15 @@ fn every_cited_path_resolves_inside_the_repository() {
             .skip(1)
             .take_while(|d| *d != root)
             .find(|d| d.join("Cargo.toml").exists());
+        if file != this_file {
+            for page in cited_pages(&text) {
+                if !pages.contains(&page) {
+                    broken.push(format!(
+                        "{name}: cites `{page}`, which is no page of the repository"
+                    ));
+                }
+            }
+        }
         for path in cited_paths(&text) {
             if !root.join(&path).exists() && !krate.is_some_and(|k| k.join(&path).exists()) {
                 broken.push(format!("{name}: cites `{path}`, which does not exist"));

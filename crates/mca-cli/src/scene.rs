@@ -91,16 +91,6 @@ pub struct EngineSection {
     pub threads: Option<usize>,
 }
 
-/// `[fracture]`: the criterion of bonded pairs.
-#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct FractureSection {
-    /// "mises" (default), "drucker-prager" or "none".
-    pub criterion: Option<String>,
-    /// Drucker–Prager pressure sensitivity α.
-    pub alpha: Option<f64>,
-}
-
 /// `[analysis]`: how the summary is read off the diagram.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -170,7 +160,6 @@ pub struct ResolvedRun {
 
 impl ResolvedRun {
     pub fn from_scene(scene: &Scene) -> Result<ResolvedRun> {
-        use mca_core::fracture::{DruckerPrager, Mises};
         use mca_core::{
             CompressionScene, EngineParams, Fracture, Material, Predictor, RotationLawKind,
             SurfaceRule,
@@ -180,7 +169,6 @@ impl ResolvedRun {
         let m: MaterialSection = scene.section("material")?;
         let l: LoadingSection = scene.section("loading")?;
         let e: EngineSection = scene.section("engine")?;
-        let f: FractureSection = scene.section("fracture")?;
         let a: AnalysisSection = scene.section("analysis")?;
         let o: OutputSection = scene.section("output")?;
         let r: RunSection = scene.section("run")?;
@@ -230,20 +218,7 @@ impl ResolvedRun {
             None | Some(0) => std::thread::available_parallelism().map_or(1, |n| n.get()),
             Some(t) => t,
         };
-        engine.fracture = match f.criterion.as_deref() {
-            None | Some("mises") => Fracture::Mises(Mises),
-            Some("drucker-prager") => Fracture::DruckerPrager(DruckerPrager {
-                alpha: f.alpha.ok_or_else(|| {
-                    input_error("fracture.alpha is required with criterion = \"drucker-prager\"")
-                })?,
-            }),
-            Some("none") => Fracture::None,
-            Some(other) => {
-                return Err(input_error(format!(
-                    "fracture.criterion = \"{other}\" is unknown: allowed values are \"mises\", \"drucker-prager\", \"none\""
-                )));
-            }
-        };
+        engine.fracture = scene.fracture()?;
         let mut loading = CompressionScene::default();
         if let Some(v) = l.velocity_m_s {
             loading.velocity_m_s = v;
@@ -443,6 +418,43 @@ impl Scene {
 
     /// Deserializes one section (an absent section is read as empty, so required keys
     /// report themselves as missing).
+    /// `[fracture]`: mca-core's [`Fracture`](mca_core::Fracture) read directly (its variant is
+    /// `criterion`, its parameters the other keys; without `criterion`, the paper's Mises).
+    pub fn fracture(&self) -> Result<mca_core::Fracture> {
+        let mut table = match self.table.get("fracture") {
+            None => toml::Table::new(),
+            Some(toml::Value::Table(t)) => t.clone(),
+            Some(_) => return Err(input_error("scene section [fracture] must be a table")),
+        };
+        let criterion = table
+            .entry("criterion")
+            .or_insert_with(|| "mises".into())
+            .clone();
+        let fracture = serde_path_to_error::deserialize::<_, mca_core::Fracture>(
+            toml::Value::Table(table.clone()),
+        )
+        .map_err(|e| {
+            let inner = one_line(e.inner().message());
+            if inner.contains("variant") {
+                input_error(format!("scene key `fracture.criterion`: {inner}"))
+            } else {
+                input_error(format!(
+                    "scene section [fracture] (criterion = {criterion}): {inner}"
+                ))
+            }
+        })?;
+        // a key the chosen criterion does not read is an error, not silently ignored: the keys
+        // it reads are the ones it writes back
+        let used = toml::Table::try_from(fracture).unwrap_or_default();
+        if let Some(key) = table.keys().find(|k| !used.contains_key(*k)) {
+            return Err(input_error(format!(
+                "scene key `fracture.{key}`: criterion = {criterion} does not use it (its keys: {})",
+                used.keys().cloned().collect::<Vec<_>>().join(", ")
+            )));
+        }
+        Ok(fracture)
+    }
+
     pub fn section<T: for<'de> Deserialize<'de>>(&self, name: &str) -> Result<T> {
         let value = self
             .table

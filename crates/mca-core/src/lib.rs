@@ -1,6 +1,6 @@
 //! # mca-core
 //!
-//! The movable cellular automaton (MCA) physics of `mca-model.md` (Smolin et al., Eng. Fract.
+//! The movable cellular automaton (MCA) physics specified in docs/model.md (Smolin et al., Eng. Fract.
 //! Mech. 130 (2014) 53–64): state as struct of arrays, the fixed stage sequence of a time step,
 //! interaction laws, fracture criteria, boundary conditions, the uniaxial compression scene and
 //! the observer through which a run reports.

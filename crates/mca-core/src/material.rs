@@ -1,5 +1,5 @@
 //! The material of the automata: elastic constants, density and strength, and the constants
-//! derived from them (mca-model.md §1, conventions).
+//! derived from them (docs/model.md, "Units and conventions").
 //!
 //! Owns: validation of the physical constants and G = E/(2(1+ν)), K = E/(3(1−2ν)),
 //! D = 1 − 2G/(3K) (the many-body coefficient, = λ/K), c_p = √((K + 4G/3)/ρ).
@@ -75,7 +75,7 @@ impl Material {
         self.young_modulus_pa / (3.0 * (1.0 - 2.0 * self.poisson_ratio))
     }
 
-    /// The many-body coefficient D = 1 − 2G/(3K) = λ/K (mca-model.md §1; the seed's "1 − 2G/K"
+    /// The many-body coefficient D = 1 − 2G/(3K) = λ/K (docs/model.md, "Laws"; the paper's garbled "1 − 2G/K"
     /// would make the bulk modulus K/3).
     pub fn many_body_coefficient(&self) -> f64 {
         1.0 - 2.0 * self.shear_modulus() / (3.0 * self.bulk_modulus())

@@ -89,15 +89,7 @@ impl EngineParams {
             self.threads >= 1 && self.threads <= 1024,
             "must be in 1..=1024",
         )?;
-        if let Fracture::DruckerPrager(dp) = self.fracture {
-            check(
-                "fracture.alpha",
-                dp.alpha,
-                dp.alpha.abs() < 1.0,
-                "must be in (-1, 1)",
-            )?;
-        }
-        Ok(())
+        self.fracture.validate()
     }
 }
 

@@ -1,5 +1,5 @@
 //! The simulation state as a struct of arrays: one flat `Vec` per automaton quantity and one per
-//! pair quantity, indexed by `u32` ids (mca-model.md "State").
+//! pair quantity, indexed by `u32` ids (docs/model.md, "State and inertia").
 //!
 //! Owns: the layout, the construction from an `mca_lattice::Sample` (mass, inertia, volume,
 //! contact areas, initial distances and directions) and the scratch arrays the stages share.
@@ -31,14 +31,14 @@ pub enum PairState {
 pub struct Automata {
     pub position: Vec<[f64; 3]>,
     pub velocity: Vec<[f64; 3]>,
-    /// Rotation vector θ, summed as small rotations (mca-model.md §6).
+    /// Rotation vector θ, summed as small rotations (docs/model.md, "State and inertia").
     pub rotation: Vec<[f64; 3]>,
     pub angular_velocity: Vec<[f64; 3]>,
     /// Force F^n and torque M^n of the last completed step.
     pub force: Vec<[f64; 3]>,
     pub torque: Vec<[f64; 3]>,
     pub mass: Vec<f64>,
-    /// Moment of inertia J = 0.4 m r_eq² of the equal-volume ball (mca-model.md §5).
+    /// Moment of inertia J = 0.4 m r_eq² of the equal-volume ball (docs/model.md, "State and inertia").
     pub inertia: Vec<f64>,
     /// Homogenisation volume V_i = V_0 · c_i / c_bulk of the surface rule.
     pub volume: Vec<f64>,

@@ -1,4 +1,4 @@
-//! The time step n → n+1 as a fixed sequence of stages (mca-model.md "Step n → n+1"), each a
+//! The time step n → n+1 as a fixed sequence of stages (docs/model.md, "The step"), each a
 //! parallel pass over automata or pairs:
 //!
 //! | stage | over | what |
@@ -37,7 +37,7 @@ const PAIR_CHUNK: usize = 1024;
 /// Automata per parallel work item and per partial sum of the energies.
 pub(crate) const AUTOMATON_CHUNK: usize = 512;
 
-/// How the mean-stress increment Δσm of the current step is predicted (Open points 3).
+/// How the mean-stress increment Δσm of the current step is predicted (docs/model.md, "Mean-stress predictor").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Predictor {
     /// Non-lagged two-pass predictor (the default): pass 1 estimates Δσm from this step's

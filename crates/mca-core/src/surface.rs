@@ -1,12 +1,12 @@
 //! Free-surface rules: how an automaton with missing neighbours (lateral faces, pore walls)
-//! homogenises its stress, and which contact area its pairs carry (mca-model.md "Open points" 1,
-//! shared surface-study.md, docs/model.md "Free surfaces").
+//! homogenises its stress, and which contact area its pairs carry (docs/model.md,
+//! "Free surfaces").
 //!
 //! Every rule is a per-automaton divisor c_i (the automaton's stress is
 //! σ_i = (1/V_i) Σ_j q_ij n_ij ⊗ F_ij with V_i = V_0 · c_i / c_bulk, c_bulk = N_c/3 = 4 for fcc) plus a per-pair area factor
 //! a_p (S_p = a_p · S_0). Both are scalars fixed by the initial geometry, which keeps the
-//! normal stiffness symmetric and the undamped dynamics conservative (surface-study.md,
-//! finding 5): pair-dependent mean-stress weights are not offered for that reason.
+//! normal stiffness symmetric and the undamped dynamics conservative (docs/model.md,
+//! "Free surfaces"): pair-dependent mean-stress weights are not offered for that reason.
 //!
 //! Owns: the detection of free cube directions and the five rules. Knows nothing about time
 //! stepping or loading; the loaded end layers are passed in as a mask (the default rule treats
@@ -17,7 +17,7 @@
 pub enum SurfaceRule {
     /// Missing neighbours contribute nothing, V_i = V_0 (the reference code's equilibrium).
     Plain,
-    /// surface-study.md rule (c): c_i = 3 on a (100) face, 2 on an edge, 4 elsewhere.
+    /// The divisor rule: c_i = 3 on a (100) face, 2 on an edge, 4 elsewhere.
     Divisor,
     /// V_i = the volume of the existing pyramids only: c_i = n_i / 3 for every automaton.
     PyramidVolume,

@@ -1,4 +1,4 @@
-//! The time step: dt = f · R / c_p with c_p = √((K + 4G/3)/ρ) and R = d/2 (mca-model.md §6).
+//! The time step: dt = f · R / c_p with c_p = √((K + 4G/3)/ρ) and R = d/2 (docs/model.md, "Time step").
 //!
 //! Owns: the default factor, the stable limit measured in undamped free vibration with the
 //! two-pass predictor (docs/performance.md, "Stability"), and the refusal of a dt above it.

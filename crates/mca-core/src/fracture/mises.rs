@@ -4,7 +4,38 @@
 use super::FractureCriterion;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Mises;
+
+/// Mises has no parameters: read from an empty table, and a key in it is refused by name
+/// (not as a type mismatch).
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for Mises {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct NoParameters;
+        impl<'de> serde::de::Visitor<'de> for NoParameters {
+            type Value = Mises;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("no parameters")
+            }
+            fn visit_unit<E>(self) -> Result<Mises, E> {
+                Ok(Mises)
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<Mises, A::Error> {
+                match map.next_key::<String>()? {
+                    None => Ok(Mises),
+                    Some(key) => Err(serde::de::Error::custom(format!(
+                        "unknown field `{key}`: criterion \"mises\" has no parameters"
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(NoParameters)
+    }
+}
 
 impl FractureCriterion for Mises {
     fn name(&self) -> &'static str {

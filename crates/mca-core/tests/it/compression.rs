@@ -97,7 +97,7 @@ fn non_finite_state_stops_with_step_and_automaton() {
 /// The loading diagram rises linearly to the first break and then peaks; the porous brick
 /// (C = 0.3) drops after its peak; it is softer and weaker than the solid brick of the same size
 /// (S0 Fig. 8, 10). The pore-free ordered brick keeps a plateau near 0.9 of its peak instead of
-/// dropping (mca-model.md §7 predicted this; docs/model.md), so the drop is asserted on the
+/// dropping (docs/model.md, "Broken pairs and the post-peak branch"), so the drop is asserted on the
 /// porous one.
 #[test]
 fn diagram_rises_peaks_drops_and_pores_weaken() {

@@ -98,7 +98,7 @@ use mca_lattice as mpl;
 /// 1 %. Why 1 %: velocity Verlet conserves a shadow energy; the measured one fluctuates by
 /// O((ω dt)²) per step but its window means do not drift when the dynamics is conservative
 /// (measured drift ≤ 0.1 %), while the lagged predictor's instability grows KE by ×7 and more
-/// over such runs (surface-study.md), far outside 1 %.
+/// over such runs, far outside 1 %.
 #[test]
 fn free_vibration_keeps_energy_solid_and_porous() {
     for (sample, what) in [

@@ -106,7 +106,7 @@ fn full(s: [f64; 6]) -> [[f64; 3]; 3] {
 /// it) keeps every automaton's stress as Q σ Q^T: the shear and moment histories rotate with the
 /// pair. Tolerance 2e-3 of max |σ|: the pair rotation uses n^n × n^(n+1) = sin of the step angle,
 /// a second-order error of (2.5e-4 rad)² per step accumulated over 2000 steps plus the
-/// linearisation, ~1e-4 relative (mca-model.md §3 found 1e-4 in the prototype).
+/// linearisation, ~1e-4 relative.
 #[test]
 fn rigid_rotation_keeps_stress_objective() {
     let m = zro2_elastic();

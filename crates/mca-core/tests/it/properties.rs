@@ -10,7 +10,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
     /// The normal law keeps σ_ij = σ_ji after every update: side i's stress 2G Δε_ij + D Δσm_i
-    /// equals side j's 2G Δε_ji + D Δσm_j, and R Δε_ij + R Δε_ji = Δr (mca-model.md §2).
+    /// equals side j's 2G Δε_ji + D Δσm_j, and R Δε_ij + R Δε_ji = Δr (docs/model.md, "Laws").
     #[test]
     fn pair_stress_equality(nu in -0.9f64..0.49, dr in -1e-8f64..1e-8, dsm_i in -1e8f64..1e8, dsm_j in -1e8f64..1e8) {
         let m = Material { young_modulus_pa: 80e9, poisson_ratio: nu, density_kg_m3: 6000.0, strength_pa: 1e9 };

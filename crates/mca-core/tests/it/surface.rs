@@ -97,7 +97,7 @@ fn face_area_rule_is_exact_on_faces_in_uniaxial_stress() {
 }
 
 /// The load across a (001) lattice plane in the exact uniaxial state: the plain rule transmits
-/// (1 − 1/(2n)) of σ·N_layer d² (surface-study.md), the face-area rule (1 − 1/(4n²)) (only the
+/// (1 − 1/(2n)) of σ·N_layer d² (docs/model.md, "Free surfaces"), the face-area rule (1 − 1/(4n²)) (only the
 /// four edge lines keep a deficit, half a bond each per layer).
 #[test]
 fn load_across_a_plane_misses_only_the_edges() {
