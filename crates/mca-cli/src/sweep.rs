@@ -251,10 +251,11 @@ pub fn write_aggregate(path: &Path, results: &[SweepResult], fields: &[&str]) ->
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    const TINY: &str = r#"
+    /// A seconds-long elastic brick (also the job tests' scene).
+    pub(crate) const TINY: &str = r#"
 [sample]
 diameter_m = 1e-6
 base = 3

@@ -159,13 +159,7 @@ impl Job {
                     .map(|(n, t)| (n.to_string(), *t))
                     .collect(),
             }),
-            static_solve: None,
-            sample: SampleSummary::of(&self.sample),
-            scene_source: self.scene.source.clone(),
-            scene: self.scene_value(),
-            mca_version: env!("CARGO_PKG_VERSION").to_string(),
-            run_id: None,
-            overrides: None,
+            ..self.provenance()
         }
     }
 
@@ -188,13 +182,9 @@ impl Job {
             e_eff_pa: r.map_or(nan, |r| r.e_eff_pa),
             nu_eff: r.map_or(nan, |r| r.nu_eff),
             e_eff_rel: r.map_or(nan, |r| r.e_eff_pa / e0),
-            strength_pa: nan,
-            strain_at_peak: nan,
-            peak_passed: None,
             porosity: r.map_or(self.sample.report.porosity, |r| r.porosity),
             n_automata: r.map_or(self.sample.report.n_automata, |r| r.n_automata),
             n_pairs: r.map_or(self.sample.report.n_pairs, |r| r.n_pairs),
-            steps: 0,
             stress_area_m2: r.map_or(nan, |r| r.stress_area_m2),
             loaded_length_m: r.map_or(self.sample.loaded_length_m, |r| r.loaded_length_m),
             wall_s: r.map_or(nan, |r| r.wall_s),
@@ -206,7 +196,6 @@ impl Job {
             rotation_law: r
                 .map_or(self.resolved.engine.rotation_law.name(), |r| r.rotation_law)
                 .to_string(),
-            explicit: None,
             static_solve: r.map(|r| StaticFigures {
                 applied_strain: p.strain,
                 static_method: r.method.to_string(),
@@ -215,6 +204,38 @@ impl Job {
                 tolerance: p.tolerance,
                 n_dof: r.n_dof,
             }),
+            ..self.provenance()
+        }
+    }
+
+    /// What every summary of this job carries whatever its solver computed: the sample, the
+    /// resolved scene and the version; every figure "not computed" (NaN, zero, absent), for
+    /// the solver's own summary to fill in.
+    fn provenance(&self) -> RunSummary {
+        RunSummary {
+            complete: false,
+            solver: self.resolved.solver.name().to_string(),
+            stop_reason: String::new(),
+            error: None,
+            e_eff_pa: f64::NAN,
+            nu_eff: f64::NAN,
+            e_eff_rel: f64::NAN,
+            strength_pa: f64::NAN,
+            strain_at_peak: f64::NAN,
+            peak_passed: None,
+            porosity: self.sample.report.porosity,
+            n_automata: self.sample.report.n_automata,
+            n_pairs: self.sample.report.n_pairs,
+            steps: 0,
+            stress_area_m2: f64::NAN,
+            loaded_length_m: self.sample.loaded_length_m,
+            wall_s: f64::NAN,
+            threads: 0,
+            seed: self.sample.pores.seed,
+            surface_rule: self.resolved.engine.surface_rule.name().to_string(),
+            rotation_law: self.resolved.engine.rotation_law.name().to_string(),
+            explicit: None,
+            static_solve: None,
             sample: SampleSummary::of(&self.sample),
             scene_source: self.scene.source.clone(),
             scene: self.scene_value(),
@@ -291,27 +312,18 @@ impl Observer for CountRows<'_> {
 mod tests {
     use super::*;
 
-    const TINY: &str = r#"
-[sample]
-diameter_m = 1e-6
-base = 3
-height = 4
-porosity = 0.1
-[material]
-young_modulus_pa = 80e9
-poisson_ratio = 0.3
-density_kg_m3 = 6000
-strength_pa = inf
-[engine]
-threads = 1
-[loading]
-max_strain = 0.002
-"#;
-
+    /// The sweep tests' tiny brick, porous, on one thread.
     fn job(sets: &[&str]) -> Job {
-        let mut scene = Scene::parse(TINY, "tiny".into()).unwrap();
+        let mut scene = Scene::parse(crate::sweep::tests::TINY, "tiny".into()).unwrap();
+        let base = ["sample.porosity=0.1", "engine.threads=1"];
         scene
-            .apply_sets(&sets.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+            .apply_sets(
+                &base
+                    .iter()
+                    .chain(sets)
+                    .map(|s| s.to_string())
+                    .collect::<Vec<_>>(),
+            )
             .unwrap();
         Job::prepare(scene).unwrap()
     }
