@@ -234,7 +234,7 @@ proptest! {
     #![proptest_config(ProptestConfig {
         cases: 48,
         failure_persistence: None,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(0x6d63_6131_37),
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x006d_6361_3137),
         ..ProptestConfig::default()
     })]
 
