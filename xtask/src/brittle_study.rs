@@ -12,7 +12,7 @@ use std::path::Path;
 
 use anyhow::Result;
 use mca_cli::scene::Scene;
-use mca_cli::sweep::{RunSpec, SweepOptions, run_sweep};
+use mca_cli::sweep::RunSpec;
 
 use crate::common;
 use crate::plot::{Figure, PALETTE, Series, save};
@@ -205,18 +205,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             }
         }
     }
-    let start = std::time::Instant::now();
-    let results = run_sweep(
-        &scene,
-        &runs,
-        out,
-        &SweepOptions {
-            parallel_runs: parallel,
-            threads_per_run: 1,
-            progress: true,
-        },
-    )?;
-    let wall = start.elapsed().as_secs_f64();
+    let (results, wall) = common::sweep_runs(&scene, &runs, out, parallel)?;
     let missing: Vec<&str> = results
         .iter()
         .filter(|r| r.complete().is_none())

@@ -131,12 +131,23 @@ pub fn sweep(
     parallel: usize,
     extra_sets: &[String],
 ) -> Result<(Vec<SweepResult>, f64)> {
-    let start = std::time::Instant::now();
-    let base = preset.base_scene()?;
     let mut runs = preset.runs();
     for run in &mut runs {
         run.sets.extend(extra_sets.iter().cloned());
     }
+    sweep_runs(&preset.base_scene()?, &runs, out, parallel)
+}
+
+/// Runs `runs` of `base` into `out`, `parallel` runs at a time on one thread each (the
+/// figures' sweeps), with the overall progress bar; returns the results and this call's
+/// wall time.
+pub fn sweep_runs(
+    base: &Scene,
+    runs: &[RunSpec],
+    out: &Path,
+    parallel: usize,
+) -> Result<(Vec<SweepResult>, f64)> {
+    let start = std::time::Instant::now();
     let options = SweepOptions {
         parallel_runs: parallel,
         threads_per_run: 1,
@@ -145,10 +156,10 @@ pub fn sweep(
     eprintln!(
         "{} runs ({} cached) into {}",
         runs.len(),
-        cached(out, &runs),
+        cached(out, runs),
         out.display()
     );
-    let results = run_sweep(&base, &runs, out, &options)?;
+    let results = run_sweep(base, runs, out, &options)?;
     Ok((results, start.elapsed().as_secs_f64()))
 }
 

@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mca_cli::sweep::{RunSpec, SweepOptions, SweepResult, run_sweep};
+use mca_cli::sweep::{RunSpec, SweepResult};
 use serde::Deserialize;
 
 use crate::common;
@@ -63,18 +63,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         }
     }
     std::fs::create_dir_all(out)?;
-    let start = std::time::Instant::now();
-    let results = run_sweep(
-        &base_scene,
-        &runs,
-        out,
-        &SweepOptions {
-            parallel_runs: parallel,
-            threads_per_run: 1,
-            progress: true,
-        },
-    )?;
-    let wall = start.elapsed().as_secs_f64();
+    let (results, wall) = common::sweep_runs(&base_scene, &runs, out, parallel)?;
     common::write_runs_csv(&out.join("data.csv"), &results)?;
     let e0 = preset
         .scene
