@@ -14,10 +14,35 @@ use serde::Deserialize;
 use serde_json::Value;
 
 pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask sits in the workspace")
-        .to_path_buf()
+    // found at run time from the current directory, never from a path fixed at compile time:
+    // an xtask binary built in one clone (a shared CARGO_TARGET_DIR) must read the presets of,
+    // and write its results into, the clone it is run in
+    static ROOT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    ROOT.get_or_init(|| {
+        let cwd = std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."));
+        find_workspace_root(&cwd).unwrap_or_else(|| {
+            eprintln!(
+                "error: {} is not inside an mca checkout (no Cargo.toml with [workspace] and an \
+                 xtask/ directory above it): run cargo xtask from the repository",
+                cwd.display()
+            );
+            std::process::exit(2)
+        })
+    })
+    .clone()
+}
+
+/// The nearest directory at or above `start` holding the mca workspace: a `Cargo.toml` with
+/// a `[workspace]` table and the `xtask/` crate.
+pub fn find_workspace_root(start: &Path) -> Option<PathBuf> {
+    start
+        .ancestors()
+        .find(|dir| {
+            dir.join("xtask/Cargo.toml").is_file()
+                && std::fs::read_to_string(dir.join("Cargo.toml"))
+                    .is_ok_and(|t| t.lines().any(|l| l.trim() == "[workspace]"))
+        })
+        .map(Path::to_path_buf)
 }
 
 /// Where generated reports go: docs/reports/ (docs/ itself holds the documentation written by
@@ -404,4 +429,28 @@ pub fn strain_to_half_peak(rows: &[(f64, f64)]) -> Option<f64> {
         .iter()
         .find(|r| r.1 < 0.5 * peak)
         .map(|r| r.0 - eps_peak)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The root is found from any directory inside a checkout, and is the checkout the
+    /// command runs in, not the one xtask was compiled in.
+    #[test]
+    fn the_workspace_is_found_from_the_current_directory() {
+        let clone = std::env::temp_dir().join(format!("mca-xtask-root-{}", std::process::id()));
+        let deep = clone.join("docs/reports");
+        std::fs::create_dir_all(&deep).unwrap();
+        std::fs::create_dir_all(clone.join("xtask")).unwrap();
+        std::fs::write(clone.join("xtask/Cargo.toml"), "[package]\n").unwrap();
+        std::fs::write(clone.join("Cargo.toml"), "[workspace]\nmembers = []\n").unwrap();
+        assert_eq!(find_workspace_root(&deep).as_deref(), Some(clone.as_path()));
+        assert_eq!(
+            find_workspace_root(&clone).as_deref(),
+            Some(clone.as_path())
+        );
+        assert_eq!(find_workspace_root(Path::new("/")), None);
+        std::fs::remove_dir_all(&clone).unwrap();
+    }
 }

@@ -12,4 +12,18 @@ pub mod error;
 pub mod job;
 pub mod output;
 pub mod scene;
+pub mod stdout;
 pub mod sweep;
+
+/// `println!` for command output: a closed stdout (`mca sample | head -1`) ends the command
+/// quietly with exit 0 instead of a panic, as Unix tools do; any other write error is reported
+/// and exits 1. Every command's stdout goes through it.
+#[macro_export]
+macro_rules! outln {
+    () => {
+        $crate::stdout::write_line(format_args!(""))
+    };
+    ($($arg:tt)*) => {
+        $crate::stdout::write_line(format_args!($($arg)*))
+    };
+}

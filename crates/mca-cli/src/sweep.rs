@@ -74,27 +74,29 @@ pub fn read_result(path: &Path) -> Option<RunSummary> {
     serde_json::from_str(&text).ok()
 }
 
-/// A finished result of this run: parses, is complete, has the id it should have, the
-/// same overrides and the same resolved scene (a run whose base scene or overrides changed,
-/// e.g. another solver or friction, is redone), and the same model choices that a scene may
-/// leave to their defaults (the rotation law and the surface rule: a result computed under
-/// another default is redone, never reused).
-fn valid_result(
-    path: &Path,
-    run: &RunSpec,
-    scene: &Scene,
-    resolved: &ResolvedRun,
-) -> Option<RunSummary> {
+/// A finished result of this run: parses, is complete, has the id it should have and its
+/// overrides, was computed from the same fully resolved scene (every default in force, so a
+/// changed default or an edited base scene redoes the run) by the same program (version and
+/// git revision). The thread count is not compared: results do not depend on it.
+fn valid_result(path: &Path, run: &RunSpec, resolved: &ResolvedRun) -> Option<RunSummary> {
     let v = read_result(path)?;
-    let same_scene = serde_json::to_value(&scene.table).ok()? == v.scene;
-    let same_model = v.rotation_law == resolved.engine.rotation_law.name()
-        && v.surface_rule == resolved.engine.surface_rule.name();
+    let same_scene = without_threads(serde_json::to_value(resolved.to_scene()).ok()?)
+        == without_threads(v.scene.clone());
+    let same_program =
+        v.mca_version == env!("CARGO_PKG_VERSION") && v.git_revision == crate::job::GIT_REVISION;
     (v.complete
         && v.run_id.as_deref() == Some(run.id.as_str())
         && v.overrides.as_ref() == Some(&run.sets)
         && same_scene
-        && same_model)
+        && same_program)
         .then_some(v)
+}
+
+fn without_threads(mut scene: Value) -> Value {
+    if let Some(engine) = scene.get_mut("engine").and_then(Value::as_object_mut) {
+        engine.remove("threads");
+    }
+    scene
 }
 
 /// Runs (or skips) every run of the sweep and returns the results in the order of `runs`.
@@ -131,10 +133,19 @@ pub fn run_sweep(
     }
     let todo: Vec<usize> = (0..runs.len())
         .filter(|&k| {
-            let (run, scene, resolved) = &prepared[k];
-            valid_result(&result_path(dir, &run.id), run, scene, resolved).is_none()
+            let (run, _, resolved) = &prepared[k];
+            valid_result(&result_path(dir, &run.id), run, resolved).is_none()
         })
         .collect();
+    eprintln!(
+        "sweep {}: {} of {} runs reused (same resolved scene, same program {} {}), {} to run",
+        dir.display(),
+        runs.len() - todo.len(),
+        runs.len(),
+        env!("CARGO_PKG_VERSION"),
+        crate::job::GIT_REVISION,
+        todo.len()
+    );
     let bar = if options.progress && std::io::stderr().is_terminal() {
         let bar = ProgressBar::new(runs.len() as u64);
         bar.set_style(

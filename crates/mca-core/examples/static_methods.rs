@@ -39,7 +39,7 @@ fn main() {
     let methods: Vec<StaticMethod> = names
         .split(',')
         .filter(|s| *s != "direct")
-        .map(|s| StaticMethod::from_name(s).expect("--methods"))
+        .map(|s| by_name(&StaticMethod::ALL, StaticMethod::name, s, "--methods"))
         .collect();
     let threads: usize = get("--threads").map_or(1, |s| s.parse().expect("--threads"));
     let tolerances: Vec<f64> = get("--tolerance")
@@ -58,10 +58,15 @@ fn main() {
     let seed: u64 = get("--seed").map_or(1, |s| s.parse().expect("--seed"));
     let nu: f64 = get("--nu").map_or(0.3, |s| s.parse().expect("--nu"));
     let rule = get("--rule").map_or(SurfaceRule::FaceArea, |s| {
-        SurfaceRule::from_name(&s).expect("--rule")
+        by_name(&SurfaceRule::ALL, SurfaceRule::name, &s, "--rule")
     });
     let predictor = get("--predictor").map_or(mca_core::Predictor::TwoPass, |s| {
-        mca_core::Predictor::from_name(&s).expect("--predictor")
+        by_name(
+            &mca_core::Predictor::ALL,
+            mca_core::Predictor::name,
+            &s,
+            "--predictor",
+        )
     });
     let material = Material {
         poisson_ratio: nu,
@@ -184,6 +189,17 @@ fn main() {
             }
         }
     }
+}
+
+/// Parses a name by the enum's own `ALL` and `name()` (no table of the example's own).
+fn by_name<T: Copy>(all: &[T], name: fn(T) -> &'static str, s: &str, flag: &str) -> T {
+    all.iter()
+        .copied()
+        .find(|&v| name(v) == s)
+        .unwrap_or_else(|| {
+            let names: Vec<&str> = all.iter().map(|&v| name(v)).collect();
+            panic!("{flag} {s}: allowed values are {}", names.join(", "))
+        })
 }
 
 /// The sparse-direct comparison: assemble, pin the rigid modes, factor with faer, solve, check.

@@ -1,43 +1,135 @@
 //! Measurement driver for docs/model.md and docs/performance.md (not a product: the CLI is).
 //!
-//! cargo run --release -p mca-core --example study -- compress base height porosity rule dt_factor v_m_s sigma_c max_strain threads [seed] [predictor] [ramp_factor]
-//! cargo run --release -p mca-core --example study -- vibrate base height porosity rule dt_factor steps [predictor] [nu] [rotation_law]
+//! `cargo run --release -p mca-core --example study -- compress --base 20 --height 30 --max-strain 6e-4`
+//! `cargo run --release -p mca-core --example study -- vibrate --base 6 --height 9 --dt-factor 0.5 --steps 6000`
+//!
+//! `--help` lists every flag with its default.
 
+use clap::{Parser, Subcommand};
 use mca_core::{
-    CompressionScene, EngineParams, Material, Predictor, Recorder, Simulation, SurfaceRule,
-    run_compression,
+    CompressionScene, EngineParams, Material, Predictor, Recorder, RotationLawKind, Simulation,
+    SurfaceRule, run_compression,
 };
 use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
 use rand::{Rng, SeedableRng};
 
-fn arg<T: std::str::FromStr>(a: &[String], i: usize, default: T) -> T {
-    a.get(i).and_then(|s| s.parse().ok()).unwrap_or(default)
+#[derive(Parser)]
+struct Cli {
+    #[command(subcommand)]
+    mode: Mode,
+}
+
+/// The brick and the engine knobs both modes share.
+#[derive(clap::Args)]
+struct Common {
+    /// Side of the square base, units of d.
+    #[arg(long, default_value_t = 10.0)]
+    base: f64,
+    /// Height, units of d.
+    #[arg(long, default_value_t = 15.0)]
+    height: f64,
+    /// Porosity C.
+    #[arg(long, default_value_t = 0.0)]
+    porosity: f64,
+    /// Free-surface rule (engine.surface_rule names).
+    #[arg(long, default_value = "face-area", value_parser = parse_surface_rule)]
+    rule: SurfaceRule,
+    /// dt = dt_factor · R / c_p.
+    #[arg(long, default_value_t = 0.5)]
+    dt_factor: f64,
+    /// Mean-stress predictor (engine.predictor names).
+    #[arg(long, default_value = "two-pass", value_parser = parse_predictor)]
+    predictor: Predictor,
+}
+
+#[derive(Subcommand)]
+enum Mode {
+    /// Uniaxial compression of a ZrO2 brick: modulus, strength, throughput and stage breakdown.
+    Compress {
+        #[command(flatten)]
+        common: Common,
+        /// Top-layer velocity, m/s.
+        #[arg(long, default_value_t = 0.5)]
+        velocity: f64,
+        /// Strength σc, Pa (inf: no fracture).
+        #[arg(long, default_value_t = f64::INFINITY)]
+        strength: f64,
+        #[arg(long, default_value_t = 2e-3)]
+        max_strain: f64,
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Seed of the pore placement.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Velocity ramp time in units of h/c_p.
+        #[arg(long, default_value_t = 10.0)]
+        ramp_factor: f64,
+        /// Factor on the relative-rotation stiffness.
+        #[arg(long, default_value_t = 1.0)]
+        rotation_factor: f64,
+        /// Print the loading diagram (about 60 rows).
+        #[arg(long)]
+        rows: bool,
+    },
+    /// Undamped free vibration from random velocities: total energy per window against the first.
+    Vibrate {
+        #[command(flatten)]
+        common: Common,
+        #[arg(long, default_value_t = 20000)]
+        steps: usize,
+        /// Poisson's ratio ν.
+        #[arg(long, default_value_t = 0.3)]
+        nu: f64,
+        /// Relative-rotation law (engine.rotation_law names).
+        #[arg(long, default_value = "paper-eq14", value_parser = parse_rotation_law)]
+        rotation_law: RotationLawKind,
+    },
+}
+
+/// Parses a scene name by the enum's own names (its `ALL` and `name()`), so the example has no
+/// table of its own.
+fn by_name<T: Copy>(all: &[T], name: fn(T) -> &'static str, s: &str) -> Result<T, String> {
+    all.iter().copied().find(|&v| name(v) == s).ok_or_else(|| {
+        let names: Vec<&str> = all.iter().map(|&v| name(v)).collect();
+        format!("allowed values: {}", names.join(", "))
+    })
+}
+fn parse_surface_rule(s: &str) -> Result<SurfaceRule, String> {
+    by_name(&SurfaceRule::ALL, SurfaceRule::name, s)
+}
+fn parse_predictor(s: &str) -> Result<Predictor, String> {
+    by_name(&Predictor::ALL, Predictor::name, s)
+}
+fn parse_rotation_law(s: &str) -> Result<RotationLawKind, String> {
+    by_name(&RotationLawKind::ALL, RotationLawKind::name, s)
 }
 
 fn main() {
-    let a: Vec<String> = std::env::args().collect();
-    let mode = a.get(1).cloned().unwrap_or_default();
-    let base: f64 = arg(&a, 2, 10.0);
-    let height: f64 = arg(&a, 3, 15.0);
-    let porosity: f64 = arg(&a, 4, 0.0);
-    let rule =
-        SurfaceRule::from_name(a.get(5).map(|s| s.as_str()).unwrap_or("face-area")).expect("rule");
-    let dtf: f64 = arg(&a, 6, 0.5);
+    let cli = Cli::parse();
+    let common = match &cli.mode {
+        Mode::Compress { common, .. } | Mode::Vibrate { common, .. } => common,
+    };
+    let (base, height, porosity, rule, dtf, pred) = (
+        common.base,
+        common.height,
+        common.porosity,
+        common.rule,
+        common.dt_factor,
+        common.predictor,
+    );
     let brick = BrickSpec {
         packing: Packing::Fcc,
         diameter_m: 1e-6,
         base,
         height,
     };
-    if mode == "vibrate" {
-        let steps: usize = arg(&a, 7, 20000);
-        let pred = Predictor::from_name(a.get(8).map(|s| s.as_str()).unwrap_or("two-pass"))
-            .expect("predictor");
-        let nu: f64 = arg(&a, 9, 0.3);
-        let rotation_law = mca_core::RotationLawKind::from_name(
-            a.get(10).map(|s| s.as_str()).unwrap_or("paper-eq14"),
-        )
-        .expect("rotation law");
+    if let Mode::Vibrate {
+        steps,
+        nu,
+        rotation_law,
+        ..
+    } = cli.mode
+    {
         let sample = Sample::build(
             brick,
             PoreSpec {
@@ -113,15 +205,20 @@ fn main() {
         );
         return;
     }
-    let v: f64 = arg(&a, 7, 0.5);
-    let sigc: f64 = arg(&a, 8, f64::INFINITY);
-    let max_strain: f64 = arg(&a, 9, 2e-3);
-    let threads: usize = arg(&a, 10, 1);
-    let seed: u64 = arg(&a, 11, 1);
-    let pred = Predictor::from_name(a.get(12).map(|s| s.as_str()).unwrap_or("two-pass"))
-        .expect("predictor");
-    let ramp_factor: f64 = arg(&a, 13, 10.0);
-    let rot: f64 = arg(&a, 14, 1.0);
+    let Mode::Compress {
+        velocity: v,
+        strength: sigc,
+        max_strain,
+        threads,
+        seed,
+        ramp_factor,
+        rotation_factor: rot,
+        rows,
+        ..
+    } = cli.mode
+    else {
+        unreachable!("the vibrate mode returned above")
+    };
     let sample = Sample::build(
         brick,
         PoreSpec {
@@ -176,7 +273,7 @@ fn main() {
         .map(|(n, x)| format!("{n} {:.1}%", 100.0 * x / tot))
         .collect();
     println!("  stages: {}", br.join(", "));
-    if std::env::var("ROWS").is_ok() {
+    if rows {
         for row in rec.rows.iter().step_by(rec.rows.len().div_ceil(60).max(1)) {
             println!(
                 "  {:.5} {:.4e} {} ke={:.3e}",

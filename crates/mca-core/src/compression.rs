@@ -127,6 +127,12 @@ impl CompressionScene {
     }
 }
 
+/// The velocity ramp time when a scene gives none: 10 h / c_p, ten passes of a P wave over
+/// the loaded length, which keeps the start free of a loading shock.
+pub fn default_ramp_time_s(material: &Material, loaded_length_m: f64) -> f64 {
+    10.0 * loaded_length_m / material.p_wave_speed()
+}
+
 /// Why a run stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StopReason {
@@ -248,7 +254,7 @@ impl<'s> CompressionRun<'s> {
         }
         let ramp = scene
             .ramp_time_s
-            .unwrap_or(10.0 * sample.loaded_length_m / material.p_wave_speed());
+            .unwrap_or_else(|| default_ramp_time_s(material, sample.loaded_length_m));
         // extremes (docs/stability-extremes.md): quasi-static loading only
         crate::timestep::check_loading_velocity(material, scene.velocity_m_s)?;
         let ramp_strain = 0.5 * scene.velocity_m_s * ramp / sample.loaded_length_m;
@@ -276,6 +282,21 @@ impl<'s> CompressionRun<'s> {
 
     pub fn simulation(&self) -> &Simulation {
         &self.sim
+    }
+
+    /// The steps the loading needs to reach `max_strain`: the ramp (which strains the sample by
+    /// ½ v t_r / h) plus the steady part, over dt. The bound of the max-strain stop; a strength
+    /// run usually stops earlier, past its peak. Known before the first step, so a scene that
+    /// could never finish within `max_steps` can be refused up front.
+    pub fn steps_to_max_strain(&self) -> f64 {
+        let h = self.sample.loaded_length_m;
+        let t_end = self.scene.max_strain * h / self.scene.velocity_m_s + 0.5 * self.ramp;
+        (t_end / self.sim.dt_s()).ceil()
+    }
+
+    /// The compression knobs the run uses.
+    pub fn scene(&self) -> &CompressionScene {
+        &self.scene
     }
 
     pub fn simulation_mut(&mut self) -> &mut Simulation {
@@ -392,6 +413,10 @@ impl<'s> CompressionRun<'s> {
                         break;
                     }
                 }
+            }
+            if observer.after_step(n, sim.state()) == Control::Stop {
+                stop = StopReason::Cancelled;
+                break;
             }
         }
         let peak_passed = matches!(stop, StopReason::StressDrop | StopReason::PastPeak)

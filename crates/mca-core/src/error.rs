@@ -17,10 +17,14 @@ pub enum CoreError {
     },
     /// The requested time step exceeds the measured stability limit.
     #[error(
-        "engine.dt_s = {dt_s:e} is above the stable limit {limit_s:e} s ({max_factor:.3} R/c_p = 0.6 R/c_s, \
-         measured in free vibration; see docs/performance.md): lower engine.dt_factor or engine.dt_s"
+        "{key} = {value:e} gives dt = {dt_s:e} s, above the stable limit {limit_s:e} s \
+         ({max_factor:.3} R/c_p, the limit of free vibration; docs/model.md \"Time step\"): lower \
+         {key}"
     )]
     TimeStepTooLarge {
+        /// The key the time step came from: `engine.dt_s` when set, else `engine.dt_factor`.
+        key: &'static str,
+        value: f64,
         dt_s: f64,
         limit_s: f64,
         max_factor: f64,
@@ -42,9 +46,8 @@ pub enum CoreError {
     #[error(
         "material.poisson_ratio = {nu} is outside the range of the explicit engine with \
          engine.predictor = \"{predictor}\": must be in [{min_nu}, {max_nu}] (mean-stress \
-         coupling D = 3ν/(1+ν) = {coupling:.3}; below the range compression runs were measured \
-         to go unstable or wrong, above it E_eff is more than 3 % high against the static \
-         equilibrium; docs/stability-extremes.md); {hint}"
+         coupling D = 3ν/(1+ν) = {coupling:.3}; outside the range compression runs go unstable \
+         or wrong, docs/stability-extremes.md); {hint}"
     )]
     PoissonRatioUnstable {
         nu: f64,
@@ -57,9 +60,8 @@ pub enum CoreError {
     /// The loading is too fast to be quasi-static (docs/stability-extremes.md).
     #[error(
         "loading.velocity_m_s = {velocity_m_s} is too fast for a quasi-static compression: must \
-         be <= {limit_m_s:.3} m/s ({fraction} of the P-wave speed c_p = {c_p_m_s:.0} m/s; at \
-         0.012 c_p E_eff was 2 % low and the strength 7 % high, below 0.0025 c_p E_eff is within \
-         0.1 %; docs/stability-extremes.md)"
+         be <= {limit_m_s:.3} m/s ({fraction} of the P-wave speed c_p = {c_p_m_s:.0} m/s; faster \
+         loading biases E_eff and the strength, docs/stability-extremes.md)"
     )]
     LoadingTooFast {
         velocity_m_s: f64,
@@ -117,6 +119,36 @@ pub enum CoreError {
         relative_residual: f64,
         tolerance: f64,
     },
+}
+
+/// Which side of the start of a run an error comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// Found while building or validating, before the first step or iteration: the input
+    /// (scene, sample, parameters) must change. Nothing has been computed.
+    Input,
+    /// A run that started failed (instability, a solve that did not converge, the machine):
+    /// what it computed so far may still be reported, marked incomplete.
+    Run,
+}
+
+impl CoreError {
+    /// Input or run failure, by variant (callers map exit codes from this, never from the text).
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            CoreError::OutOfRange { .. }
+            | CoreError::TimeStepTooLarge { .. }
+            | CoreError::BadSample { .. }
+            | CoreError::PoissonRatioUnstable { .. }
+            | CoreError::LoadingTooFast { .. }
+            | CoreError::RampTooLong { .. } => ErrorKind::Input,
+            CoreError::ThreadPool { .. }
+            | CoreError::NonFinite { .. }
+            | CoreError::EnergyRunaway { .. }
+            | CoreError::NotConverged { .. }
+            | CoreError::Stalled { .. } => ErrorKind::Run,
+        }
+    }
 }
 
 /// Checks `value` is finite and satisfies `ok`, or names the key.

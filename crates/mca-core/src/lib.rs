@@ -73,8 +73,10 @@ pub mod step;
 pub mod surface;
 pub mod timestep;
 
-pub use compression::{CompressionScene, RunReport, StopReason, Summary, run_compression};
-pub use error::CoreError;
+pub use compression::{
+    CompressionScene, RunReport, StopReason, Summary, default_ramp_time_s, run_compression,
+};
+pub use error::{CoreError, ErrorKind};
 pub use fracture::Fracture;
 pub use law::RotationLawKind;
 pub use material::Material;

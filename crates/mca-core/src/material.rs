@@ -8,8 +8,24 @@
 
 use crate::error::{CoreError, check};
 
+/// The sane range of Young's modulus, Pa.
+pub const MIN_YOUNG_MODULUS_PA: f64 = 1e3;
+pub const MAX_YOUNG_MODULUS_PA: f64 = 1e13;
+/// The sane range of the density, kg/m³.
+pub const MIN_DENSITY_KG_M3: f64 = 1.0;
+pub const MAX_DENSITY_KG_M3: f64 = 1e5;
+/// The smallest strength σc / E accepted.
+pub const MIN_STRENGTH_TO_MODULUS: f64 = 1e-6;
+
 /// A single isotropic, linear-elastic, brittle material (the paper's ZrO2: E = 80 GPa, ν = 0.3).
+///
+/// With the `serde` feature this is also the scene's `[material]` table: every key required.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct Material {
     /// Young's modulus E of the automaton material, Pa (> 0).
     pub young_modulus_pa: f64,
@@ -36,11 +52,13 @@ impl Material {
 
     /// Checks every constant, naming the key of the first bad one.
     pub fn validate(&self) -> Result<(), CoreError> {
+        // sane ranges, not only positive ones: outside them the value is a unit slip, and at the
+        // extremes (1e308, 1e-300) the derived constants overflow or underflow double precision
         check(
             "material.young_modulus_pa",
             self.young_modulus_pa,
-            self.young_modulus_pa > 0.0,
-            "must be > 0",
+            (MIN_YOUNG_MODULUS_PA..=MAX_YOUNG_MODULUS_PA).contains(&self.young_modulus_pa),
+            "must be in [1e3, 1e13] Pa (1 kPa to 10 TPa: every solid, diamond is 1.2e12)",
         )?;
         check(
             "material.poisson_ratio",
@@ -51,15 +69,18 @@ impl Material {
         check(
             "material.density_kg_m3",
             self.density_kg_m3,
-            self.density_kg_m3 > 0.0,
-            "must be > 0",
+            (MIN_DENSITY_KG_M3..=MAX_DENSITY_KG_M3).contains(&self.density_kg_m3),
+            "must be in [1, 1e5] kg/m³ (aerogels to beyond osmium's 22 590)",
         )?;
         // infinity is allowed here: it means "no fracture"
-        if self.strength_pa.is_nan() || self.strength_pa <= 0.0 {
+        // the floor is relative: a strength below 1e-6 E breaks every pair at the first step
+        if self.strength_pa.is_nan()
+            || self.strength_pa < MIN_STRENGTH_TO_MODULUS * self.young_modulus_pa
+        {
             return Err(CoreError::OutOfRange {
                 key: "material.strength_pa",
                 value: self.strength_pa,
-                requirement: "must be > 0 (inf disables fracture)",
+                requirement: "must be >= 1e-6 × material.young_modulus_pa (inf disables fracture)",
             });
         }
         Ok(())
@@ -110,10 +131,27 @@ mod tests {
         let mut m = Material::zro2(2e9);
         m.young_modulus_pa = -1.0;
         let e = m.validate().unwrap_err().to_string();
-        assert_eq!(
-            e,
-            "material.young_modulus_pa = -1 is out of range: must be > 0"
+        assert!(
+            e.starts_with(
+                "material.young_modulus_pa = -1 is out of range: must be in [1e3, 1e13] Pa"
+            ),
+            "{e}"
         );
+        // sane ranges: a unit slip is refused, not only a sign error
+        for (e_pa, rho, sigma) in [
+            (1e308, 6000.0, 2e9),
+            (80e9, 1e-300, 2e9),
+            (80e9, 6000.0, 1e-300),
+        ] {
+            let m = Material {
+                young_modulus_pa: e_pa,
+                density_kg_m3: rho,
+                strength_pa: sigma,
+                ..Material::zro2(2e9)
+            };
+            assert!(m.validate().is_err(), "E {e_pa}, ρ {rho}, σc {sigma}");
+        }
+        assert!(Material::zro2(f64::INFINITY).validate().is_ok());
         let mut m = Material::zro2(2e9);
         m.poisson_ratio = 0.5;
         assert!(

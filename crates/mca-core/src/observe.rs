@@ -53,6 +53,13 @@ pub trait Observer {
     fn progress(&mut self, _progress: &Progress, _state: &State) -> Control {
         Control::Continue
     }
+    /// After every step, with the step count and the state: keep it cheap (an atomic load, a
+    /// clock read). For what must not wait for the next progress report: a cancel request
+    /// ([`Control::Stop`]), snapshots at exact step counts, wall-clock log lines. It sees the
+    /// state only: nothing it does changes the run, which stays reproducible.
+    fn after_step(&mut self, _step: u64, _state: &State) -> Control {
+        Control::Continue
+    }
     /// The final state, once, after the run stopped for any reason.
     fn finished(&mut self, _state: &State) {}
 }

@@ -39,6 +39,11 @@ pub(crate) const AUTOMATON_CHUNK: usize = 512;
 
 /// How the mean-stress increment Δσm of the current step is predicted (docs/model.md, "Mean-stress predictor").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum Predictor {
     /// Non-lagged two-pass predictor (the default): pass 1 estimates Δσm from this step's
     /// distance increments, pass 2 evaluates trial pair stresses with it and takes their mean.
@@ -55,18 +60,15 @@ pub enum Predictor {
 }
 
 impl Predictor {
+    pub const ALL: [Predictor; 3] = [Predictor::TwoPass, Predictor::FourPass, Predictor::Lagged];
+
+    /// The name used in scene files (`engine.predictor`; the scene reads it through serde).
     pub fn name(self) -> &'static str {
         match self {
             Predictor::TwoPass => "two-pass",
             Predictor::FourPass => "four-pass",
             Predictor::Lagged => "lagged",
         }
-    }
-
-    pub fn from_name(name: &str) -> Option<Predictor> {
-        [Predictor::TwoPass, Predictor::FourPass, Predictor::Lagged]
-            .into_iter()
-            .find(|p| p.name() == name)
     }
 }
 

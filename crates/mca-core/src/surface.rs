@@ -14,6 +14,11 @@
 
 /// Which free-surface rule the engine uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum SurfaceRule {
     /// Missing neighbours contribute nothing, V_i = V_0 (the reference code's equilibrium).
     Plain,
@@ -36,7 +41,7 @@ pub enum SurfaceRule {
 }
 
 impl SurfaceRule {
-    /// The name used in scene files.
+    /// The name used in scene files (`engine.surface_rule`; the scene reads it through serde).
     pub fn name(self) -> &'static str {
         match self {
             SurfaceRule::Plain => "plain",
@@ -54,20 +59,6 @@ impl SurfaceRule {
         SurfaceRule::PyramidVolume,
         SurfaceRule::Plain,
     ];
-
-    /// Parses a name of [`SurfaceRule::name`].
-    pub fn from_name(name: &str) -> Option<SurfaceRule> {
-        Self::ALL.into_iter().find(|r| r.name() == name)
-    }
-
-    /// The allowed names, quoted and comma-separated, for error messages.
-    pub fn allowed_names() -> String {
-        Self::ALL
-            .iter()
-            .map(|r| format!("\"{}\"", r.name()))
-            .collect::<Vec<_>>()
-            .join(", ")
-    }
 }
 
 /// The load share a pair in a free (100) face of fcc takes over from the missing bonds: across a

@@ -99,7 +99,13 @@ pub fn resolve(
         }
     };
     if dt > limit {
+        let (key, value) = match dt_s {
+            Some(dt) => ("engine.dt_s", dt),
+            None => ("engine.dt_factor", factor),
+        };
         return Err(CoreError::TimeStepTooLarge {
+            key,
+            value,
             dt_s: dt,
             limit_s: limit,
             max_factor: limit / unit,

@@ -75,14 +75,14 @@ pub fn fit_change_point(
             found: y.len(),
         });
     }
-    if let Some(s) = sigma {
-        if s.len() != n {
-            return Err(FitError::LengthMismatch {
-                what: "sigma",
-                expected: n,
-                found: s.len(),
-            });
-        }
+    if let Some(s) = sigma
+        && s.len() != n
+    {
+        return Err(FitError::LengthMismatch {
+            what: "sigma",
+            expected: n,
+            found: s.len(),
+        });
     }
     for (what, v) in [("x", x), ("y", y)] {
         if let Some(i) = v.iter().position(|a| !a.is_finite()) {

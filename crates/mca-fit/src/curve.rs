@@ -195,13 +195,13 @@ pub(crate) fn prepare<'a>(
             });
         }
     }
-    if options.log_space {
-        if let Some(i) = y.iter().position(|&a| a <= 0.0) {
-            return Err(FitError::NonPositiveForLog {
-                index: i,
-                value: y[i],
-            });
-        }
+    if options.log_space
+        && let Some(i) = y.iter().position(|&a| a <= 0.0)
+    {
+        return Err(FitError::NonPositiveForLog {
+            index: i,
+            value: y[i],
+        });
     }
     for j in 0..p {
         if !start[j].is_finite() {

@@ -9,7 +9,11 @@ pub enum LatticeError {
     BaseOutOfRange { base: f64 },
     #[error("sample.height = {height} is out of range: must be a finite number >= 2 (units of d)")]
     HeightOutOfRange { height: f64 },
-    #[error("sample.diameter_m = {diameter} is out of range: must be finite and > 0")]
+    #[error(
+        "sample.diameter_m = {diameter} is out of range: must be in [{min:e}, {max}] m",
+        min = crate::brick::MIN_DIAMETER_M,
+        max = crate::brick::MAX_DIAMETER_M
+    )]
     DiameterOutOfRange { diameter: f64 },
     #[error("sample.porosity = {porosity} is out of range: must be in [0, 1)")]
     PorosityOutOfRange { porosity: f64 },
@@ -30,6 +34,9 @@ pub enum LatticeError {
         "the sample has no solid path between its loading layers (porosity {porosity}): nothing would carry load"
     )]
     NoLoadPath { porosity: f64 },
-    #[error("the sample is too large: {sites} sites exceed the u32 id range")]
-    TooLarge { sites: usize },
+    #[error(
+        "sample.base = {base}, sample.height = {height}: the brick is too large (its sites would \
+         exceed the u32 id range of about 4.29e9)"
+    )]
+    TooLarge { base: f64, height: f64 },
 }

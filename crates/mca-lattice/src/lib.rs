@@ -17,12 +17,12 @@
 //! assert_eq!(sample.report.n_pores, 206); // round(0.1 · 2058)
 //! ```
 
+mod brick;
 mod error;
 mod packing;
-mod pores;
 mod sample;
 
+pub use brick::{Brick, BrickSpec, MAX_DIAMETER_M, MIN_DIAMETER_M, PairList};
 pub use error::LatticeError;
 pub use packing::Packing;
-pub use pores::{PoreReport, PoreSpec, Sample, SampleReport};
-pub use sample::{Brick, BrickSpec, PairList};
+pub use sample::{PoreReport, PoreSpec, Sample, SampleReport};

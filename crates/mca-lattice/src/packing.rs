@@ -10,10 +10,16 @@
 
 /// A packing of equal automata with nearest-neighbour distance `d`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
 pub enum Packing {
     /// Face-centred cubic: rhombic-dodecahedron automata, 12 neighbours.
     Fcc,
     /// Simple cubic: cube automata, 6 neighbours.
+    #[cfg_attr(feature = "serde", serde(rename = "sc"))]
     SimpleCubic,
 }
 
@@ -42,20 +48,14 @@ const SC_OFFSETS: [[i32; 3]; 6] = [
 ];
 
 impl Packing {
-    /// The name used in scene files and reports.
+    pub const ALL: [Packing; 2] = [Packing::Fcc, Packing::SimpleCubic];
+
+    /// The name used in scene files (`sample.packing`; the scene reads it through serde) and
+    /// reports.
     pub fn name(self) -> &'static str {
         match self {
             Packing::Fcc => "fcc",
             Packing::SimpleCubic => "sc",
-        }
-    }
-
-    /// Parses `"fcc"` or `"sc"`.
-    pub fn from_name(name: &str) -> Option<Packing> {
-        match name {
-            "fcc" => Some(Packing::Fcc),
-            "sc" => Some(Packing::SimpleCubic),
-            _ => None,
         }
     }
 

@@ -54,26 +54,11 @@
 //! assert!((est.pc - 0.3116).abs() < 5.0 * est.pc_stderr + 0.003);
 //! ```
 //!
-//! ### Which estimator, measured
-//! With 20 000 trials per size (seed 1), deviation of each estimator from the published
-//! threshold, any-direction wrapping criterion:
-//!
-//! | lattice | L | crossing of R_L, R_{L/2} | mean first-wrap `n*/N` | `R_L(p_c)` |
-//! |---|---|---|---|---|
-//! | square | 64 | −0.00008 | −0.0093 | 0.688 |
-//! | square | 128 | −0.00041 | −0.0056 | 0.694 |
-//! | triangular | 64 | −0.00014 | −0.0087 | 0.682 |
-//! | sc | 16 | +0.00018 | +0.0007 | 0.460 |
-//! | sc | 32 | −0.00001 | +0.0002 | 0.461 |
-//! | bcc | 32 | −0.00012 | +0.0001 | 0.462 |
-//! | fcc | 16 | −0.00005 | +0.0002 | 0.464 |
-//! | fcc | 32 | +0.00002 | +0.0001 | 0.463 |
-//!
-//! The crossing is within its statistical error (a few 1e-4) everywhere; the mean
-//! first-wrap point is good in 3D but biased by ~`L^(-3/4)` in 2D; the wrapping
-//! probability at `p_c` is about 0.69 on the square torus (the exact universal value is
-//! 0.690473725), about 0.68 on the sheared torus of the triangular lattice, and about
-//! 0.46 on a cubic torus in 3D, which is why a fixed level of 0.5 would be biased.
+//! ### Which estimator
+//! The crossing of `R_L` and `R_{L/2}` is used because the wrapping probability at `p_c` is not
+//! a universal 0.5 (it depends on the lattice's torus), so a fixed level would be biased, and the
+//! mean first-wrap point carries a finite-size bias that is large in 2D. The crate's README gives
+//! the measured deviations of the three estimators and the command that measures them.
 //!
 //! ### Determinism
 //! Trial `t` uses its own ChaCha8 stream derived from `(seed, t)` and results are
@@ -88,7 +73,7 @@ mod threshold;
 pub use classify::{Classification, classify};
 pub use clusters::{ClusterError, Clusters, NO_CLUSTER};
 pub use lattice::{Hop, Lattice, LatticeError, LatticeKind};
-pub use newman_ziff::{FirstWrap, Scratch, run_trial, trial_rng};
+pub use newman_ziff::FirstWrap;
 pub use threshold::{
     Criterion, Method, Par, ThresholdConfig, ThresholdError, ThresholdEstimate, WrapCurve,
     estimate_threshold, sample_first_wraps,

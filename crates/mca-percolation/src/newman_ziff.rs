@@ -37,7 +37,7 @@ pub struct FirstWrap {
 
 /// Reusable per-thread buffers of a trial (the hot loop never allocates).
 #[derive(Debug, Clone)]
-pub struct Scratch {
+pub(crate) struct Scratch {
     parent: Vec<u32>,
     /// For a root: cluster size. Unused otherwise.
     size: Vec<u32>,
@@ -48,7 +48,7 @@ pub struct Scratch {
 
 impl Scratch {
     /// Buffers for a lattice of `n_sites` sites.
-    pub fn new(n_sites: usize) -> Scratch {
+    pub(crate) fn new(n_sites: usize) -> Scratch {
         Scratch {
             parent: vec![EMPTY; n_sites],
             size: vec![0; n_sites],
@@ -81,7 +81,7 @@ impl Scratch {
     }
 
     /// Empty every site.
-    pub fn reset(&mut self) {
+    pub(crate) fn reset(&mut self) {
         self.parent.fill(EMPTY);
     }
 
@@ -92,7 +92,7 @@ impl Scratch {
     /// # Panics
     /// When `site` is out of range or the scratch was built for another site count
     /// (index out of bounds); [`run_trial`] checks both.
-    pub fn occupy(&mut self, lattice: &Lattice, site: u32) -> u8 {
+    pub(crate) fn occupy(&mut self, lattice: &Lattice, site: u32) -> u8 {
         let s = site as usize;
         self.parent[s] = site;
         self.size[s] = 1;
@@ -146,7 +146,7 @@ fn sub(a: &mut [i32; 3], b: [i32; 3]) {
 /// The random stream of trial `stream` under `seed`: ChaCha8 keyed by the seed with the
 /// stream number as ChaCha's stream id, so each trial's numbers are fixed by
 /// `(seed, stream)` alone, whatever thread runs it.
-pub fn trial_rng(seed: u64, stream: u64) -> ChaCha8Rng {
+pub(crate) fn trial_rng(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(stream);
     rng
@@ -168,7 +168,7 @@ fn below(rng: &mut ChaCha8Rng, n: u32) -> u32 {
 /// Run one trial on `lattice` with random stream `rng`, stopping as soon as all three
 /// wrapping events of [`FirstWrap`] have happened (a full lattice always wraps, so
 /// every field ends up in `1..=n_sites`).
-pub fn run_trial(lattice: &Lattice, rng: &mut ChaCha8Rng, s: &mut Scratch) -> FirstWrap {
+pub(crate) fn run_trial(lattice: &Lattice, rng: &mut ChaCha8Rng, s: &mut Scratch) -> FirstWrap {
     let n = lattice.n_sites();
     if s.parent.len() != n {
         // scratch from another lattice: start afresh rather than index out of bounds

@@ -195,9 +195,7 @@ pub fn execute(args: FitArgs) -> anyhow::Result<()> {
 
 /// Writes the report to stdout; a closed pipe (`| head`) is not an error of the fit.
 fn emit(text: &str) {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
+    crate::outln!("{}", text.trim_end_matches('\n'));
 }
 
 /// A report was printed; a non-converged fit still exits 1 so scripts notice.
@@ -368,10 +366,10 @@ fn column(header: &[String], spec: &str, flag: &str, path: &str) -> anyhow::Resu
     if let Some(i) = header.iter().position(|h| h == spec) {
         return Ok(i);
     }
-    if let Ok(k) = spec.parse::<usize>() {
-        if (1..=header.len()).contains(&k) {
-            return Ok(k - 1);
-        }
+    if let Ok(k) = spec.parse::<usize>()
+        && (1..=header.len()).contains(&k)
+    {
+        return Ok(k - 1);
     }
     Err(input_error(format!(
         "{flag} {spec}: no such column in {path} (columns: {})",
@@ -444,10 +442,10 @@ fn read_table(path: &Path, args: &FitArgs, range: Option<(f64, f64)>) -> anyhow:
         let x = get(ix)?;
         let y = get(iy)?;
         let s = is.map(get).transpose()?;
-        if let Some((lo, hi)) = range {
-            if x < lo || x > hi {
-                continue;
-            }
+        if let Some((lo, hi)) = range
+            && (x < lo || x > hi)
+        {
+            continue;
         }
         t.x.push(x);
         t.y.push(y);

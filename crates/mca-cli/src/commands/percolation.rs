@@ -168,24 +168,27 @@ fn threshold(args: ThresholdArgs) -> anyhow::Result<()> {
             "comparison_size": small,
             "criterion": criterion,
             "wrap_probability_at_pc": est.wrap_at_pc,
+            "mean_first_wrap": est.mean_first_wrap,
+            "mean_first_wrap_deviation": est.mean_first_wrap - published,
         });
-        println!("{out}");
+        crate::outln!("{out}");
     } else {
         let dev = est.pc - published;
-        println!(
+        crate::outln!(
             "{kind} lattice, L = {size} ({} sites), {trials} trials per size, seed {}",
-            est.n_sites, args.seed
+            est.n_sites,
+            args.seed
         );
-        println!("p_c = {:.6} ± {:.6}", est.pc, est.pc_stderr);
+        crate::outln!("p_c = {:.6} ± {:.6}", est.pc, est.pc_stderr);
         if est.pc_stderr > 0.0 {
-            println!(
+            crate::outln!(
                 "published {published}, deviation {dev:+.6} ({:+.1} standard errors)",
                 dev / est.pc_stderr
             );
         } else {
-            println!("published {published}, deviation {dev:+.6}");
+            crate::outln!("published {published}, deviation {dev:+.6}");
         }
-        println!(
+        crate::outln!(
             "estimator: crossing of R_{size}(p) and R_{small}(p), {criterion}-direction wrapping; \
              {wall_s:.2} s on {} threads",
             est.threads

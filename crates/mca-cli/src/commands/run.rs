@@ -14,6 +14,7 @@ use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -25,6 +26,7 @@ use crate::error::input_error;
 use crate::job::{Job, QUASI_STATIC_KINETIC_RATIO};
 use crate::output::atomic::write_atomic;
 use crate::output::diagram;
+use crate::output::run_dir::{RunDir, VTK_DIR};
 use crate::output::snapshot::write_state_vtu;
 use crate::output::vtk::write_pvd;
 
@@ -80,29 +82,75 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
     let run = job.compression()?;
 
     // validated: from here on, files are written
-    let out = prepare_out(&args.out, &job.scene)?;
+    let dir = prepare_out(&args.out, &job)?;
+    let out = dir.path().to_path_buf();
 
     let cancel = Arc::new(AtomicBool::new(false));
     {
         let cancel = cancel.clone();
-        // a second handler cannot be installed in the same process (tests call execute once)
+        // SIGINT, SIGTERM (what Slurm, PBS and `docker stop` send) and SIGHUP alike: stop after
+        // the current step and write an honest, incomplete summary. A second handler cannot be
+        // installed in the same process (tests call execute once).
         let _ = ctrlc::set_handler(move || cancel.store(true, Ordering::SeqCst));
     }
-    let mut observer = RunObserver::new(&out, &job.sample, &job.resolved, cancel)?;
+    let mut observer = RunObserver::new(
+        &out,
+        &job.sample,
+        &job.resolved,
+        run.steps_to_max_strain(),
+        cancel,
+    )?;
+    observer.log.line(&format!(
+        "mca {} run of {}: {} automata, {} pairs, {} thread(s), dt {:.3e} s, about {:.3e} steps to \
+         loading.max_strain = {}",
+        env!("CARGO_PKG_VERSION"),
+        job.scene.source,
+        job.sample.len(),
+        job.sample.pairs.len(),
+        job.resolved.engine.threads,
+        run.simulation().dt_s(),
+        run.steps_to_max_strain(),
+        job.resolved.loading.max_strain
+    ));
+    observer.initial_frame(run.simulation().state());
     let report = run.run(&mut observer);
-    observer.finish()?;
+    // a write error stops the run and is reported after the summary (which records the rows
+    // that made it to disk) has been written
+    let output_error = observer.finish(&report).err();
 
     let mut summary = job.explicit_summary(&report, observer.rows);
     if let Some(e) = summary.explicit.as_mut() {
         e.vtk_frames = observer.vtk_frames.len();
     }
+    if let Some(e) = &output_error {
+        summary.complete = false;
+        summary.error = Some(format!(
+            "{e:#}; diagram.csv holds the first {} rows completely",
+            observer.rows
+        ));
+    }
     let text = summary.to_json_text()?;
     write_atomic(&out.join("summary.json"), text.as_bytes())
         .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
+    if let Some(e) = output_error {
+        return Err(e.context(format!(
+            "the run stopped on a write error at step {}; summary marked incomplete in {}",
+            report.summary.steps,
+            out.join("summary.json").display()
+        )));
+    }
     if args.json {
-        println!("{text}");
+        crate::outln!("{text}");
     } else {
-        print_summary(&report, &out);
+        print_summary(&report, summary.complete, &out);
+    }
+    if let (false, None, Some(why)) = (summary.complete, &report.error, &summary.error)
+        && report.stop != StopReason::Cancelled
+    {
+        return Err(anyhow::anyhow!(
+            "{why} (summary marked incomplete in {})",
+            out.join("summary.json").display()
+        ));
     }
     match (&report.error, report.stop) {
         (Some(e), _) => Err(anyhow::anyhow!(
@@ -122,9 +170,11 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
 /// is no loading history), print.
 fn execute_static(args: &RunArgs, job: &Job) -> Result<()> {
     job.validate()?;
-    let out = prepare_out(&args.out, &job.scene)?;
+    let dir = prepare_out(&args.out, job)?;
+    let out = dir.path();
     let report = job.solve_static();
-    let text = job.static_summary(&report).to_json_text()?;
+    let summary = job.static_summary(&report);
+    let text = summary.to_json_text()?;
     write_atomic(&out.join("summary.json"), text.as_bytes())
         .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
     let report = report.map_err(|e| {
@@ -133,159 +183,238 @@ fn execute_static(args: &RunArgs, job: &Job) -> Result<()> {
             out.join("summary.json").display()
         )
     })?;
+    if let (false, Some(why)) = (summary.complete, &summary.error) {
+        if !args.json {
+            crate::outln!("static solve INCOMPLETE");
+        }
+        return Err(anyhow::anyhow!(
+            "{why} (summary marked incomplete in {})",
+            out.join("summary.json").display()
+        ));
+    }
     if args.json {
-        println!("{text}");
+        crate::outln!("{text}");
     } else {
-        println!(
+        crate::outln!(
             "static solve complete: {} iterations of {} ({:.2} s), relative residual {:.1e}",
-            report.iterations, report.method, report.wall_s, report.relative_residual
+            report.iterations,
+            report.method,
+            report.wall_s,
+            report.relative_residual
         );
-        println!(
+        crate::outln!(
             "  automata             {} ({} pairs, porosity {:.4})",
-            report.n_automata, report.n_pairs, report.porosity
+            report.n_automata,
+            report.n_pairs,
+            report.porosity
         );
-        println!(
+        crate::outln!(
             "  E_eff                {:.3} GPa ({:.4} E0)",
             report.e_eff_pa / 1e9,
             report.e_eff_pa / job.resolved.material.young_modulus_pa
         );
-        println!("  nu_eff               {:.4}", report.nu_eff);
-        println!("  output               {}", out.display());
+        crate::outln!("  nu_eff               {:.4}", report.nu_eff);
+        crate::outln!("  output               {}", out.display());
     }
     Ok(())
 }
 
-/// Creates the output directory and writes the resolved `scene.toml` into it (after validation:
-/// bad input writes nothing).
-fn prepare_out(out: &Path, scene: &Scene) -> Result<PathBuf> {
-    std::fs::create_dir_all(out).map_err(|e| {
-        input_error(format!(
-            "--out {}: cannot create directory: {e}",
-            out.display()
-        ))
-    })?;
-    write_atomic(&out.join("scene.toml"), scene_text(scene).as_bytes())
-        .with_context(|| format!("writing {}", out.join("scene.toml").display()))?;
-    Ok(out.to_path_buf())
+/// Claims the output directory (its lock; an earlier run's files removed; a "running"
+/// summary) and writes the resolved `scene.toml` into it. Called after validation: bad input
+/// writes nothing.
+fn prepare_out(out: &Path, job: &Job) -> Result<RunDir> {
+    let dir = RunDir::claim(out)?;
+    let path = dir.join("scene.toml");
+    write_atomic(&path, job.scene_toml_text().as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(dir)
 }
 
-fn scene_text(scene: &Scene) -> String {
-    format!(
-        "# resolved scene of this run (source: {}, after --set overrides)\n{}",
-        scene.source,
-        toml::to_string(&scene.table).unwrap_or_default()
-    )
-}
-
-/// Streams rows to CSV, drives the progress bar, writes VTK snapshots, honours Ctrl-C.
+/// Streams rows to CSV, keeps `log.txt` (and the batch log on stderr), drives the progress
+/// bar, writes VTK frames at exact step counts, honours Ctrl-C and SIGTERM within a step.
 struct RunObserver {
     csv: BufWriter<File>,
+    csv_path: PathBuf,
     bar: ProgressBar,
+    log: RunLog,
     cancel: Arc<AtomicBool>,
     vtk_every: u64,
     vtk_dir: PathBuf,
     vtk_frames: Vec<(f64, String)>,
-    next_vtk_step: u64,
     reference_positions: Vec<[f64; 3]>,
     lines: Vec<[u32; 2]>,
+    /// Rows written completely to diagram.csv.
     rows: usize,
+    last_row: Option<DiagramRow>,
     last_time_s: f64,
-    io_error: Option<std::io::Error>,
+    /// The first write error, with the file it concerns; the run stops on it.
+    io_error: Option<anyhow::Error>,
     out: PathBuf,
+    n_automata: usize,
+    started: Instant,
+    last_log: Instant,
+    last_tick: Instant,
 }
+
+/// How often a batch log line is written (stderr not a terminal, and log.txt always).
+const LOG_EVERY: Duration = Duration::from_secs(10);
+/// How often the terminal bar's position is refreshed from the step count.
+const BAR_EVERY: Duration = Duration::from_millis(200);
 
 impl RunObserver {
     fn new(
         out: &Path,
         sample: &Sample,
         resolved: &ResolvedRun,
+        steps_to_max_strain: f64,
         cancel: Arc<AtomicBool>,
     ) -> Result<Self> {
-        let path = out.join("diagram.csv");
-        let file = File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+        let csv_path = out.join("diagram.csv");
+        let file =
+            File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?;
         let mut csv = BufWriter::new(file);
-        writeln!(csv, "{}", diagram::HEADER)?;
-        let bar = if std::io::stderr().is_terminal() {
-            let bar = ProgressBar::new(1000);
+        writeln!(csv, "{}", diagram::HEADER)
+            .with_context(|| format!("writing {}", csv_path.display()))?;
+        let terminal = std::io::stderr().is_terminal();
+        let bar = if terminal {
+            let bar = ProgressBar::new(steps_to_max_strain.clamp(1.0, u64::MAX as f64) as u64);
             bar.set_style(
                 ProgressStyle::with_template(
-                    "{spinner} [{elapsed_precise}] {bar:30} {percent:>3}% of max strain  ETA {eta}  {msg}",
+                    "{spinner} [{elapsed_precise}] {bar:30} step {pos}/{len} (to max strain; a \
+                     strength run stops earlier)  {msg}",
                 )
                 .expect("static template"),
             );
+            bar.enable_steady_tick(Duration::from_millis(250));
+            bar.set_message("starting");
             bar
         } else {
             ProgressBar::hidden()
         };
-        let vtk_every = resolved.vtk_every_steps;
+        let log = RunLog::create(&out.join("log.txt"), !terminal)?;
+        let now = Instant::now();
         Ok(RunObserver {
             csv,
+            csv_path,
             bar,
+            log,
             cancel,
-            vtk_every,
-            vtk_dir: out.join("vtk"),
+            vtk_every: resolved.vtk_every_steps,
+            vtk_dir: out.join(VTK_DIR),
             vtk_frames: Vec::new(),
-            next_vtk_step: 0,
             reference_positions: sample.positions.clone(),
             lines: (0..sample.pairs.len())
                 .map(|p| [sample.pairs.first[p], sample.pairs.second[p]])
                 .collect(),
             rows: 0,
+            last_row: None,
             last_time_s: 0.0,
             io_error: None,
             out: out.to_path_buf(),
+            n_automata: sample.len(),
+            started: now,
+            last_log: now,
+            last_tick: now,
         })
     }
 
     fn snapshot(&mut self, name: String, time_s: f64, state: &State) {
-        match write_state_vtu(
-            &self.vtk_dir.join(&name),
-            state,
-            &self.reference_positions,
-            &self.lines,
-        ) {
-            Ok(()) => {
-                self.vtk_frames.push((time_s, format!("vtk/{name}")));
-                if let Err(e) = write_pvd(&self.out.join("run.pvd"), &self.vtk_frames) {
-                    self.io_error.get_or_insert(e);
-                }
-            }
-            Err(e) => {
-                self.io_error.get_or_insert(e);
-            }
+        let path = self.vtk_dir.join(&name);
+        if let Err(e) = write_state_vtu(&path, state, &self.reference_positions, &self.lines) {
+            self.io_error.get_or_insert(
+                anyhow::Error::new(e).context(format!("writing {}", path.display())),
+            );
+            return;
+        }
+        self.vtk_frames.push((time_s, format!("{VTK_DIR}/{name}")));
+        let pvd = self.out.join("run.pvd");
+        if let Err(e) = write_pvd(&pvd, &self.vtk_frames) {
+            self.io_error
+                .get_or_insert(anyhow::Error::new(e).context(format!("writing {}", pvd.display())));
         }
     }
 
-    fn finish(&mut self) -> Result<()> {
-        self.bar.finish_and_clear();
-        self.csv.flush()?;
-        if let Some(e) = self.io_error.take() {
-            return Err(anyhow::Error::new(e).context("writing run output"));
+    /// The frame of the initial state (t = 0), before the first step.
+    fn initial_frame(&mut self, state: &State) {
+        if self.vtk_every > 0 {
+            self.snapshot(format!("frame_{:09}.vtu", 0), 0.0, state);
         }
-        Ok(())
+    }
+
+    fn log_line(&mut self, step: u64) {
+        let wall = self.started.elapsed().as_secs_f64();
+        let rate = step as f64 * self.n_automata as f64 / wall.max(1e-9);
+        let line = match &self.last_row {
+            Some(r) => format!(
+                "step {step:>10}  t {:.4e} s  strain {:.5}  stress {:.2} MPa  broken {}  \
+                 {rate:.3e} automaton-steps/s  elapsed {wall:.0} s",
+                r.time_s,
+                r.strain,
+                r.stress_pa / 1e6,
+                r.broken_pairs
+            ),
+            None => format!("step {step:>10}  {rate:.3e} automaton-steps/s  elapsed {wall:.0} s"),
+        };
+        self.log.line(&line);
+    }
+
+    fn finish(&mut self, report: &RunReport) -> Result<()> {
+        self.bar.finish_and_clear();
+        if let Err(e) = self.csv.flush() {
+            self.io_error.get_or_insert(
+                anyhow::Error::new(e).context(format!("writing {}", self.csv_path.display())),
+            );
+        }
+        self.log_line(report.summary.steps);
+        self.log.line(&format!(
+            "stopped by {} after {} steps, {:.1} s; {} diagram rows in {}",
+            crate::job::stop_name(report.stop),
+            report.summary.steps,
+            report.summary.wall_s,
+            self.rows,
+            self.csv_path.display()
+        ));
+        let total = report.timers.total().as_secs_f64().max(1e-12);
+        self.log.line("stage                     wall s   share");
+        for (name, secs) in report.timers.breakdown() {
+            self.log.line(&format!(
+                "{name:<24} {secs:>8.2}  {:>5.1} %",
+                100.0 * secs / total
+            ));
+        }
+        if let Some(e) = self.log.error.take() {
+            self.io_error.get_or_insert(e);
+        }
+        match self.io_error.take() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
     }
 }
 
 impl Observer for RunObserver {
     fn row(&mut self, r: &DiagramRow) {
-        let line = writeln!(self.csv, "{}", diagram::row(r));
-        if let Err(e) = line {
-            self.io_error.get_or_insert(e);
+        if self.io_error.is_some() {
+            return;
         }
-        self.rows += 1;
+        match writeln!(self.csv, "{}", diagram::row(r)) {
+            Ok(()) => self.rows += 1,
+            Err(e) => {
+                self.io_error.get_or_insert(
+                    anyhow::Error::new(e).context(format!("writing {}", self.csv_path.display())),
+                );
+            }
+        }
+        self.last_row = Some(*r);
     }
 
-    fn progress(&mut self, p: &Progress, state: &State) -> Control {
+    fn progress(&mut self, p: &Progress, _state: &State) -> Control {
         // flush so that a kill loses at most one progress interval of rows
         if let Err(e) = self.csv.flush() {
-            self.io_error.get_or_insert(e);
+            self.io_error.get_or_insert(
+                anyhow::Error::new(e).context(format!("writing {}", self.csv_path.display())),
+            );
         }
-        let fraction = if p.max_strain > 0.0 {
-            (p.strain / p.max_strain).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        self.bar.set_position((1000.0 * fraction) as u64);
         self.bar.set_message(format!(
             "ε {:.3} %  σ {:.0} MPa (peak {:.0})  broken {}",
             100.0 * p.strain,
@@ -294,9 +423,22 @@ impl Observer for RunObserver {
             p.broken_pairs
         ));
         self.last_time_s = p.time_s;
-        if self.vtk_every > 0 && p.step >= self.next_vtk_step {
-            self.snapshot(format!("frame_{:09}.vtu", p.step), p.time_s, state);
-            self.next_vtk_step = p.step + self.vtk_every;
+        Control::Continue
+    }
+
+    fn after_step(&mut self, step: u64, state: &State) -> Control {
+        if self.vtk_every > 0 && step.is_multiple_of(self.vtk_every) {
+            let time = self.last_row.map_or(self.last_time_s, |r| r.time_s);
+            self.snapshot(format!("frame_{step:09}.vtu"), time, state);
+        }
+        let now = Instant::now();
+        if now.duration_since(self.last_tick) >= BAR_EVERY {
+            self.last_tick = now;
+            self.bar.set_position(step);
+        }
+        if now.duration_since(self.last_log) >= LOG_EVERY {
+            self.last_log = now;
+            self.log_line(step);
         }
         if self.cancel.load(Ordering::SeqCst) || self.io_error.is_some() {
             Control::Stop
@@ -308,52 +450,88 @@ impl Observer for RunObserver {
     fn finished(&mut self, state: &State) {
         if self.vtk_every > 0 {
             // the final state always gets a frame, after the periodic ones
-            let time = self.last_time_s;
+            let time = self.last_row.map_or(self.last_time_s, |r| r.time_s);
             self.snapshot("frame_final.vtu".into(), time, state);
         }
     }
 }
 
-fn print_summary(report: &RunReport, out: &Path) {
+/// `DIR/log.txt`, always, and the same lines on stderr when stderr is not a terminal (a batch
+/// job's log: a Slurm output file fills as the run goes, like a LAMMPS thermo log).
+struct RunLog {
+    file: BufWriter<File>,
+    path: PathBuf,
+    to_stderr: bool,
+    error: Option<anyhow::Error>,
+}
+
+impl RunLog {
+    fn create(path: &Path, to_stderr: bool) -> Result<RunLog> {
+        let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        Ok(RunLog {
+            file: BufWriter::new(file),
+            path: path.to_path_buf(),
+            to_stderr,
+            error: None,
+        })
+    }
+
+    fn line(&mut self, text: &str) {
+        if self.to_stderr {
+            eprintln!("{text}");
+        }
+        if self.error.is_none()
+            && let Err(e) = writeln!(self.file, "{text}").and_then(|()| self.file.flush())
+        {
+            self.error =
+                Some(anyhow::Error::new(e).context(format!("writing {}", self.path.display())));
+        }
+    }
+}
+
+fn print_summary(report: &RunReport, complete: bool, out: &Path) {
     let s = &report.summary;
-    let status = if report.complete {
-        "complete"
-    } else {
-        "INCOMPLETE"
-    };
-    println!(
+    let status = if complete { "complete" } else { "INCOMPLETE" };
+    crate::outln!(
         "run {status}: stopped by {} after {} steps ({:.1} s)",
         crate::job::stop_name(report.stop),
         s.steps,
         s.wall_s
     );
-    println!(
+    crate::outln!(
         "  automata             {} ({} pairs, porosity {:.4})",
-        s.n_automata, s.n_pairs, s.porosity
+        s.n_automata,
+        s.n_pairs,
+        s.porosity
     );
-    println!("  E_eff                {:.3} GPa", s.e_eff_pa / 1e9);
+    crate::outln!("  E_eff                {:.3} GPa", s.e_eff_pa / 1e9);
     if s.max_kinetic_ratio >= QUASI_STATIC_KINETIC_RATIO {
-        println!(
+        crate::outln!(
             "  WARNING              the loading was not quasi-static in the fit window (kinetic/internal energy up to {:.2} > {QUASI_STATIC_KINETIC_RATIO}): E_eff and nu_eff may be off by more than 1 %; lower loading.velocity_m_s or use `mca modulus`",
             s.max_kinetic_ratio
         );
     }
-    println!("  nu_eff               {:.4}", s.nu_eff);
-    println!(
-        "  strength             {:.1} MPa at strain {:.4} %",
-        s.strength_pa / 1e6,
-        100.0 * s.strain_at_peak
-    );
-    if !s.peak_passed && s.strength_pa.is_finite() {
-        println!(
-            "  WARNING              the run ended at {:.3} % strain without passing its peak: the strength is the stress where it stopped, a lower bound only; raise loading.max_strain",
-            100.0 * s.final_strain
+    crate::outln!("  nu_eff               {:.4}", s.nu_eff);
+    if s.peak_passed {
+        crate::outln!(
+            "  strength             {:.1} MPa at strain {:.4} %",
+            s.strength_pa / 1e6,
+            100.0 * s.strain_at_peak
+        );
+    } else if s.strength_pa.is_finite() {
+        crate::outln!(
+            "  strength             not reached: the run ended at {:.3} % strain without passing its peak; the largest stress so far, {:.1} MPa, is a lower bound only (raise loading.max_strain)",
+            100.0 * s.final_strain,
+            s.strength_pa / 1e6
         );
     }
-    println!("  broken pairs         {}", s.broken_pairs);
-    println!(
+    crate::outln!("  broken pairs         {}", s.broken_pairs);
+    crate::outln!(
         "  dt                   {:.3e} s ({} R/c_p); {:.3e} automaton-steps/s on {} thread(s)",
-        s.dt_s, s.dt_factor, s.automaton_steps_per_s, s.threads
+        s.dt_s,
+        s.dt_factor,
+        s.automaton_steps_per_s,
+        s.threads
     );
-    println!("  output               {}", out.display());
+    crate::outln!("  output               {}", out.display());
 }

@@ -25,10 +25,11 @@ pub struct SampleArgs {
 pub fn execute(args: SampleArgs) -> Result<()> {
     let mut scene = Scene::load(args.scene.as_deref())?;
     scene.apply_sets(&args.sets)?;
+    scene.check_present_sections()?;
     let section: SampleSection = scene.section("sample")?;
     let sample = build_sample(&section)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&sample_json(&sample))?);
+        crate::outln!("{}", serde_json::to_string_pretty(&sample_json(&sample))?);
     } else {
         print_table(&sample, &scene.source);
     }
@@ -44,9 +45,9 @@ fn print_table(sample: &Sample, source: &str) {
     let r = &sample.report;
     let p = &r.pores;
     let um = 1e6;
-    println!("sample of {source}");
-    println!("  packing              {}", sample.brick.packing.name());
-    println!(
+    crate::outln!("sample of {source}");
+    crate::outln!("  packing              {}", sample.brick.packing.name());
+    crate::outln!(
         "  size                 {:.3} x {:.3} x {:.3} µm (extent {} x {} x {})",
         sample.nominal_size_m[0] * um,
         sample.nominal_size_m[1] * um,
@@ -55,27 +56,29 @@ fn print_table(sample: &Sample, source: &str) {
         sample.extent[1],
         sample.extent[2]
     );
-    println!("  sites                {}", r.n_sites);
-    println!("  pores                {}", r.n_pores);
-    println!(
+    crate::outln!("  sites                {}", r.n_sites);
+    crate::outln!("  pores                {}", r.n_pores);
+    crate::outln!(
         "  porosity             {:.6} (target {:.6})",
-        r.porosity, r.porosity_target
+        r.porosity,
+        r.porosity_target
     );
-    println!("  fragments removed    {} automata", r.n_fragment_automata);
-    println!("  automata             {}", r.n_automata);
-    println!("  pairs                {}", r.n_pairs);
-    println!(
+    crate::outln!("  fragments removed    {} automata", r.n_fragment_automata);
+    crate::outln!("  automata             {}", r.n_automata);
+    crate::outln!("  pairs                {}", r.n_pairs);
+    crate::outln!(
         "  pore clusters        {} (largest {} sites)",
-        p.n_clusters, p.largest_cluster
+        p.n_clusters,
+        p.largest_cluster
     );
     let yes = |b: bool| if b { "yes" } else { "no" };
-    println!(
+    crate::outln!(
         "  spanning x / y / z   {} / {} / {}",
         yes(p.spanning_axis[0]),
         yes(p.spanning_axis[1]),
         yes(p.spanning_axis[2])
     );
-    println!(
+    crate::outln!(
         "  pore volume          {:.1} % spanning, {:.1} % closed, {:.1} % open (not spanning)",
         100.0 * p.spanning_fraction,
         100.0 * p.closed_fraction,

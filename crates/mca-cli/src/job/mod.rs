@@ -14,13 +14,13 @@ mod summary;
 use anyhow::Result;
 use mca_core::compression::CompressionRun;
 use mca_core::{CoreError, Observer, RunReport, StaticReport, StopReason};
-use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
+use mca_lattice::Sample;
 
 pub use summary::{
     ClusterCount, ExplicitFigures, PoreClusterSummary, RunSummary, SampleSummary, StaticFigures,
 };
 
-use crate::error::input_error;
+use crate::error::{core_error, input_error};
 use crate::scene::{ResolvedRun, SampleSection, Scene, Solver};
 
 /// Above this ratio of kinetic to internal energy in the fit window the loading was not
@@ -59,19 +59,45 @@ impl Job {
                 .material
                 .validate()
                 .and_then(|()| self.resolved.engine.validate())
-                .map_err(|e| input_error(e.to_string())),
+                // read but unused by the static solver: still checked, so a typo is an error
+                .and_then(|()| self.resolved.loading.validate())
+                .map_err(core_error),
         }
     }
 
-    /// The explicit compression of this job, validated (errors are input errors).
+    /// The explicit compression of this job, validated (bad input is an input error, a failure
+    /// to start, e.g. the thread pool, is not).
     pub fn compression(&self) -> Result<CompressionRun<'_>> {
-        CompressionRun::new(
+        let run = CompressionRun::new(
             &self.sample,
             &self.resolved.material,
             &self.resolved.engine,
             &self.resolved.loading,
         )
-        .map_err(|e| input_error(e.to_string()))
+        .map_err(core_error)?;
+        // a run that cannot reach its maximum strain within the step cap would end with
+        // nothing after hours: refused up front, unless the scene sets the cap itself (a
+        // deliberate cut of a long run)
+        let needed = run.steps_to_max_strain();
+        let cap = run.scene().max_steps;
+        let cap_set = self
+            .scene
+            .table
+            .get("loading")
+            .and_then(|l| l.get("max_steps"))
+            .is_some();
+        if (needed.is_nan() || needed > cap as f64) && !cap_set {
+            return Err(input_error(format!(
+                "the loading needs about {needed:.3e} steps to reach loading.max_strain = {} \
+                 (velocity {} m/s, dt {:.3e} s), above loading.max_steps = {cap}: check \
+                 loading.velocity_m_s, engine.dt_s and engine.dt_factor, or set \
+                 loading.max_steps to allow (or deliberately cut) a run this long",
+                run.scene().max_strain,
+                run.scene().velocity_m_s,
+                run.simulation().dt_s()
+            )));
+        }
+        Ok(run)
     }
 
     /// The static solve of this job.
@@ -111,6 +137,8 @@ impl Job {
     pub fn explicit_summary(&self, report: &RunReport, diagram_rows: usize) -> RunSummary {
         let s = &report.summary;
         let e0 = self.resolved.material.young_modulus_pa;
+        let strength_run = self.resolved.material.strength_pa.is_finite()
+            && !matches!(self.resolved.engine.fracture, mca_core::Fracture::None);
         RunSummary {
             complete: report.complete,
             solver: Solver::Explicit.name().to_string(),
@@ -119,7 +147,12 @@ impl Job {
             e_eff_pa: s.e_eff_pa,
             nu_eff: s.nu_eff,
             e_eff_rel: s.e_eff_pa / e0,
-            strength_pa: s.strength_pa,
+            strength_pa: if s.peak_passed {
+                s.strength_pa
+            } else {
+                f64::NAN
+            },
+            max_stress_pa: s.strength_pa,
             strain_at_peak: s.strain_at_peak,
             peak_passed: Some(s.peak_passed),
             porosity: s.porosity,
@@ -161,6 +194,7 @@ impl Job {
             }),
             ..self.provenance()
         }
+        .checked(strength_run)
     }
 
     /// The summary of a static solve: the modulus fields (strength and step fields are not
@@ -206,6 +240,7 @@ impl Job {
             }),
             ..self.provenance()
         }
+        .checked(false)
     }
 
     /// What every summary of this job carries whatever its solver computed: the sample, the
@@ -221,6 +256,7 @@ impl Job {
             nu_eff: f64::NAN,
             e_eff_rel: f64::NAN,
             strength_pa: f64::NAN,
+            max_stress_pa: f64::NAN,
             strain_at_peak: f64::NAN,
             peak_passed: None,
             porosity: self.sample.report.porosity,
@@ -240,39 +276,104 @@ impl Job {
             scene_source: self.scene.source.clone(),
             scene: self.scene_value(),
             mca_version: env!("CARGO_PKG_VERSION").to_string(),
+            git_revision: GIT_REVISION.to_string(),
+            host: host_name(),
+            written_utc: now_utc(),
             run_id: None,
             overrides: None,
         }
     }
 
-    /// The resolved scene table as JSON (what the summary embeds and the sweep's cache compares).
+    /// The resolved scene as JSON (what the summary embeds and the sweep's cache compares).
     pub fn scene_value(&self) -> serde_json::Value {
-        serde_json::to_value(&self.scene.table).unwrap_or(serde_json::Value::Null)
+        serde_json::to_value(self.resolved_scene()).unwrap_or(serde_json::Value::Null)
+    }
+
+    /// `scene.toml` of this job: a provenance header and [`Job::resolved_scene`].
+    pub fn scene_toml_text(&self) -> String {
+        format!(
+            "# The fully resolved scene of a run: every value in force, defaults included.\n\
+             # `mca run` on this file reproduces the run bit for bit.\n\
+             # source: {}\n\
+             # mca {} ({}), written {} on {}\n\n{}",
+            self.scene.source,
+            env!("CARGO_PKG_VERSION"),
+            GIT_REVISION,
+            now_utc(),
+            host_name(),
+            toml::to_string(&self.resolved_scene()).unwrap_or_default()
+        )
+    }
+
+    /// The scene with every value in force written out ([`ResolvedRun::to_scene`]).
+    pub fn resolved_scene(&self) -> toml::Table {
+        self.resolved.to_scene()
     }
 }
 
-/// Builds the sample of a `[sample]` section; range errors are input errors naming the key.
+/// The git revision this program was built from (see build.rs).
+pub const GIT_REVISION: &str = env!("MCA_GIT_REVISION");
+
+/// Now, RFC 3339 UTC to the second.
+pub fn now_utc() -> String {
+    humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()
+}
+
+/// The machine's host name, for provenance (`"unknown"` where the OS does not say).
+pub fn host_name() -> String {
+    std::env::var("HOSTNAME")
+        .ok()
+        .or_else(|| std::fs::read_to_string("/proc/sys/kernel/hostname").ok())
+        .map(|h| h.trim().to_string())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Memory a run needs per site of the full brick, bytes: the state and pair arrays of the
+/// engine plus the sample's construction, rounded up (docs/performance.md measures the peak
+/// resident size per automaton). An estimate for refusing a brick that cannot fit, not a limit
+/// the engine keeps.
+pub const MEMORY_PER_SITE_BYTES: u64 = 2048;
+
+/// The memory the OS says is available to a new process (Linux `MemAvailable`), bytes; None
+/// where it does not say.
+fn available_memory_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+/// Refuses, before anything is allocated, a brick whose estimated memory exceeds what the
+/// machine has available, with the estimate in the message.
+fn check_memory(section: &SampleSection) -> Result<()> {
+    let brick = section.brick();
+    let sites = brick
+        .site_estimate()
+        .map_err(|e| input_error(e.to_string()))? as u64;
+    let needed = sites.saturating_mul(MEMORY_PER_SITE_BYTES);
+    if let Some(available) = available_memory_bytes()
+        && needed > available
+    {
+        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+        return Err(input_error(format!(
+            "sample.base = {}, sample.height = {}: the brick has about {sites} sites and a run \
+                 needs about {:.1} GiB, more than the {:.1} GiB this machine has available: lower \
+                 sample.base or sample.height (or run on a larger machine)",
+            brick.base,
+            brick.height,
+            gib(needed),
+            gib(available)
+        )));
+    }
+    Ok(())
+}
+
+/// Builds the sample of a `[sample]` section; range errors are input errors naming the key,
+/// and a brick that cannot fit in memory is refused before it is allocated.
 pub fn build_sample(section: &SampleSection) -> Result<Sample> {
-    let packing = Packing::from_name(&section.packing).ok_or_else(|| {
-        input_error(format!(
-            "sample.packing = \"{}\" is unknown: allowed values are \"fcc\", \"sc\"",
-            section.packing
-        ))
-    })?;
-    let brick = BrickSpec {
-        packing,
-        diameter_m: section.diameter_m,
-        base: section.base,
-        height: section.height,
-    };
-    let pores = PoreSpec {
-        porosity: section.porosity,
-        seed: section.seed,
-        keep_loading_layers: section.keep_loading_layers,
-        pore_size: section.pore_size,
-        remove_fragments: section.remove_fragments,
-    };
-    Sample::build(brick, pores).map_err(|e| input_error(e.to_string()))
+    check_memory(section)?;
+    Sample::build(section.brick(), section.pores()).map_err(|e| input_error(e.to_string()))
 }
 
 /// The summary's name of a stop reason.

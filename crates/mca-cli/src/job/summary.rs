@@ -33,9 +33,15 @@ pub struct RunSummary {
     /// E_eff / E0 of the automaton material.
     #[serde(with = "nullable")]
     pub e_eff_rel: f64,
-    /// Peak stress (NaN for a static solve: not computed).
+    /// The strength: the peak stress of a diagram that went past its peak. NaN (`null`) when
+    /// the run did not pass its peak (then only `max_stress_pa`, a lower bound, is known) and
+    /// for a static solve (not computed).
     #[serde(with = "nullable")]
     pub strength_pa: f64,
+    /// The largest stress of the diagram so far, whether or not it passed its peak (NaN for a
+    /// static solve).
+    #[serde(with = "nullable")]
+    pub max_stress_pa: f64,
     #[serde(with = "nullable")]
     pub strain_at_peak: f64,
     /// Whether the diagram went past its peak (None for a static solve).
@@ -66,12 +72,71 @@ pub struct RunSummary {
     /// The fully resolved scene table, after `--set` overrides.
     pub scene: serde_json::Value,
     pub mca_version: String,
+    /// The git revision the program was built from (`<commit>`, `<commit>-dirty` or `unknown`).
+    #[serde(default)]
+    pub git_revision: String,
+    /// The machine that computed it.
+    #[serde(default)]
+    pub host: String,
+    /// When the summary was written, RFC 3339 UTC.
+    #[serde(default)]
+    pub written_utc: String,
     /// A sweep's run id (absent outside sweeps).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub run_id: Option<String>,
     /// A sweep run's `--set` overrides of the base scene (absent outside sweeps).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub overrides: Option<Vec<String>>,
+}
+
+impl RunSummary {
+    /// Marks a run that finished incomplete when a figure it must deliver is not finite (E_eff,
+    /// ν_eff, the strength of a strength run that passed its peak, the static residual): a
+    /// number that cannot be trusted is never passed off as a result.
+    pub(crate) fn checked(mut self, strength_run: bool) -> RunSummary {
+        if !self.complete {
+            return self;
+        }
+        let mut undefined = Vec::new();
+        if !self.e_eff_pa.is_finite() {
+            undefined.push("E_eff");
+        }
+        if !self.nu_eff.is_finite() {
+            undefined.push("nu_eff");
+        }
+        if strength_run && self.peak_passed == Some(true) && !self.strength_pa.is_finite() {
+            undefined.push("the strength");
+        }
+        if let Some(s) = &self.static_solve
+            && !s.relative_residual.is_finite()
+        {
+            undefined.push("the relative residual");
+        }
+        if undefined.is_empty() {
+            return self;
+        }
+        let why = match &self.explicit {
+            Some(e) if e.fit_rows < 3 => format!(
+                "the E_eff/nu_eff fit window (strain {:.3e} to {:.3e}) held {} diagram rows, at \
+                 least 3 are needed: widen analysis.fit_window, raise loading.max_strain or lower \
+                 output.row_every_steps",
+                e.fit_strain_window[0], e.fit_strain_window[1], e.fit_rows
+            ),
+            Some(_) => "the run went through an undefined state (e.g. every pair broke at once, \
+                        or the material constants overflow in double precision): check the \
+                        scene's material and loading"
+                .to_string(),
+            None => "the constants overflow or underflow in double precision: check the scene's \
+                     material"
+                .to_string(),
+        };
+        self.complete = false;
+        self.error = Some(format!(
+            "{} came out non-finite or undefined, so the run is not a result: {why}",
+            undefined.join(", ")
+        ));
+        self
+    }
 }
 
 /// What only the explicit dynamics report: the fit window, the quasi-static check, the

@@ -14,6 +14,11 @@ use crate::material::Material;
 
 /// Which specific stiffness k_ij multiplies the relative rotation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum RotationLawKind {
     /// k_ij = G_i + G_j (2G for one material): the seed paper's Eq. 14, read as a sum of the two
     /// shear moduli (the extracted text has lost the operator; a product would be in Pa², and
@@ -29,26 +34,12 @@ impl RotationLawKind {
     pub const ALL: [RotationLawKind; 2] =
         [RotationLawKind::PaperEq14, RotationLawKind::HarmonicMean];
 
-    /// The name used in scene files (`engine.rotation_law`).
+    /// The name used in scene files (`engine.rotation_law`; the scene reads it through serde).
     pub fn name(self) -> &'static str {
         match self {
             RotationLawKind::PaperEq14 => "paper-eq14",
             RotationLawKind::HarmonicMean => "harmonic-mean",
         }
-    }
-
-    /// Parses a name of [`RotationLawKind::name`].
-    pub fn from_name(name: &str) -> Option<RotationLawKind> {
-        Self::ALL.into_iter().find(|k| k.name() == name)
-    }
-
-    /// The allowed names, quoted and comma-separated, for error messages.
-    pub fn allowed_names() -> String {
-        Self::ALL
-            .iter()
-            .map(|k| format!("\"{}\"", k.name()))
-            .collect::<Vec<_>>()
-            .join(", ")
     }
 
     /// The specific stiffness k_ij (Pa) of a pair of automata with shear moduli `g_i`, `g_j`.

@@ -115,6 +115,11 @@ const CHUNK: usize = 512;
 
 /// How the static equilibrium is found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum StaticMethod {
     /// Matrix-free conjugate gradients on the linearised operator with the two-level
     /// preconditioner: 6×6 block Jacobi plus an aggregation coarse space (the default).
@@ -130,6 +135,13 @@ pub enum StaticMethod {
 }
 
 impl StaticMethod {
+    pub const ALL: [StaticMethod; 3] = [
+        StaticMethod::Cg,
+        StaticMethod::CgBlockJacobi,
+        StaticMethod::DynamicRelaxation,
+    ];
+
+    /// The name used in scene files (`static.method`; the scene reads it through serde).
     pub fn name(self) -> &'static str {
         match self {
             StaticMethod::Cg => "cg",
@@ -137,20 +149,16 @@ impl StaticMethod {
             StaticMethod::DynamicRelaxation => "dynamic-relaxation",
         }
     }
-
-    pub fn from_name(name: &str) -> Option<StaticMethod> {
-        [
-            StaticMethod::Cg,
-            StaticMethod::CgBlockJacobi,
-            StaticMethod::DynamicRelaxation,
-        ]
-        .into_iter()
-        .find(|m| m.name() == name)
-    }
 }
 
-/// Knobs of a static solve. Defaults: [`StaticParams::default`].
+/// Knobs of a static solve. Defaults: [`StaticParams::default`]. With the `serde` feature this
+/// is also the scene's `[static]` table (absent keys take the defaults).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct StaticParams {
     /// Applied nominal compressive strain (top displacement / loaded length). Default 1e-4.
     /// The CG result is linear (independent of it); dynamic relaxation runs the nonlinear engine.

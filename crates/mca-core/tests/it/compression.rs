@@ -21,10 +21,12 @@ fn bad_values_are_typed_errors_naming_the_key() {
         &mut NoObserver,
     )
     .unwrap_err();
-    assert_eq!(
-        e.to_string(),
-        "material.young_modulus_pa = -1 is out of range: must be > 0"
+    assert!(
+        e.to_string()
+            .starts_with("material.young_modulus_pa = -1 is out of range: must be in [1e3, 1e13]"),
+        "{e}"
     );
+    assert_eq!(e.kind(), mca_core::ErrorKind::Input);
     let e = run_compression(
         &sample,
         &Material::zro2(2e9),

@@ -5,6 +5,7 @@ mod compression;
 mod conservation;
 mod determinism;
 mod elasticity;
+mod extremes;
 mod helpers;
 mod properties;
 mod quasistatic;

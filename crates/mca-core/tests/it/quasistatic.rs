@@ -473,16 +473,6 @@ fn errors_are_typed_and_name_their_key() {
         let err = solve_modulus(&sample, &m, &e, &params).unwrap_err();
         assert!(err.to_string().starts_with(key), "{err}");
     }
-    assert_eq!(StaticMethod::from_name("cg"), Some(StaticMethod::Cg));
-    assert_eq!(
-        StaticMethod::from_name("dynamic-relaxation"),
-        Some(StaticMethod::DynamicRelaxation)
-    );
-    assert_eq!(
-        StaticMethod::from_name("cg-block-jacobi"),
-        Some(StaticMethod::CgBlockJacobi)
-    );
-    assert_eq!(StaticMethod::from_name("lu"), None);
 }
 
 /// The assembled augmented matrix (for direct solvers) is symmetric and its Schur complement on

@@ -1,11 +1,9 @@
 //! End-to-end tests of `mca sample`: output, overrides and the bad-input contract
 //! (one-line error naming the key, exit code 2, nothing on stdout).
 
-mod common;
-
 use std::process::Output;
 
-use common::mca;
+use crate::common::mca;
 
 fn json(out: &Output) -> serde_json::Value {
     assert!(

@@ -1,14 +1,12 @@
 //! End-to-end tests of `mca run`: the files of a run, the summary's fields, VTK output, and
 //! the bad-input contract (exit 2, one-line error naming the key, nothing written).
 
-mod common;
-
 use std::path::PathBuf;
 
-use common::mca;
+use crate::common::mca;
 
 fn temp_dir(name: &str) -> PathBuf {
-    common::temp_dir("run-cli", name)
+    crate::common::temp_dir("run-cli", name)
 }
 
 /// A tiny elastic scene: 3 × 3 × 4 d fcc brick to 0.3 % strain.
@@ -48,7 +46,7 @@ fn a_run_writes_diagram_summary_scene_and_vtk() {
     for key in [
         "e_eff_pa",
         "nu_eff",
-        "strength_pa",
+        "max_stress_pa",
         "strain_at_peak",
         "porosity",
         "n_automata",
@@ -64,11 +62,13 @@ fn a_run_writes_diagram_summary_scene_and_vtk() {
         assert!(!summary[key].is_null(), "summary.{key} missing");
     }
     assert_eq!(summary["complete"], true);
-    // 0.3 % strain of a σc = 2 GPa brick ends on the rising branch: the strength is flagged
+    // 0.3 % strain of a σc = 2 GPa brick ends on the rising branch: no strength is claimed,
+    // the largest stress so far is the lower bound
     assert_eq!(summary["peak_passed"], false);
+    assert!(summary["strength_pa"].is_null());
     assert_eq!(summary["rotation_law"], "paper-eq14");
     assert_eq!(summary["threads"], 2);
-    assert_eq!(summary["scene"]["sample"]["base"], 3);
+    assert_eq!(summary["scene"]["sample"]["base"], 3.0);
     let e = summary["e_eff_pa"].as_f64().unwrap();
     assert!(
         e > 40e9 && e < 100e9,

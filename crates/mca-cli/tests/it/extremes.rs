@@ -3,14 +3,12 @@
 //! allowed range and why, before anything is written; a run that blows up exits with code 1,
 //! says why, and its summary carries no moduli.
 
-mod common;
-
 use std::path::PathBuf;
 
-use common::mca;
+use crate::common::mca;
 
 fn temp_dir(name: &str) -> PathBuf {
-    common::temp_dir("extremes", name)
+    crate::common::temp_dir("extremes", name)
 }
 
 /// A solid base-5 brick (270 automata), elastic, to 0.2 % strain.

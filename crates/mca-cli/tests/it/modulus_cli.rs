@@ -1,15 +1,13 @@
 //! End-to-end tests of the static path: `mca modulus` and `run.solver = "static"` (the files,
 //! the summary's fields, agreement with the explicit path, the bad-input contract).
 
-mod common;
-
 use std::path::PathBuf;
 use std::process::Output;
 
-use common::mca;
+use crate::common::mca;
 
 fn temp_dir(name: &str) -> PathBuf {
-    common::temp_dir("modulus-cli", name)
+    crate::common::temp_dir("modulus-cli", name)
 }
 
 /// A small solid elastic brick: 5 × 5 × 7.5 d fcc, loaded (explicit path) to 0.3 % strain.

@@ -4,13 +4,11 @@
 //! issue reproduced through `--expr`, the change-point mode, and the bad-input contract
 //! (one line on stderr naming the problem, exit code 2). Must not know: solver internals.
 
-mod common;
-
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Output;
 
-use common::mca;
+use crate::common::mca;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 static COUNTER: AtomicUsize = AtomicUsize::new(0);
