@@ -160,10 +160,9 @@ pub struct Summary {
     pub fit_strain_window: [f64; 2],
     pub fit_rows: usize,
     /// The largest kinetic energy over the fit window, as a fraction of the work done against
-    /// the internal forces at the same row (KE / W_int): the quasi-static check of E_eff. A
-    /// quasi-static run stays below 0.05 (solid, C ≤ 0.3 at 0.5 m/s: ≤ 0.04); C = 0.6 at
-    /// 0.5 m/s reached 1.9 with E_eff 24 % off the static equilibrium, 0.002 at 0.02 m/s with
-    /// 0.03 % (docs/stability-extremes.md). NaN when the window is empty.
+    /// the internal forces at the same row (KE / W_int): the quasi-static check of E_eff (a
+    /// small ratio means inertia is negligible in the fit; the measured ratios of healthy and
+    /// too-fast runs are in docs/stability-extremes.md). NaN when the window is empty.
     pub max_kinetic_ratio: f64,
     /// Peak stress, Pa, and the strain where it occurred.
     pub strength_pa: f64,

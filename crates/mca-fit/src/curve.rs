@@ -71,6 +71,59 @@ pub struct FitReport {
     pub analytic_jacobian: bool,
     /// Condition number of the column-scaled Jacobian at the solution.
     pub condition: f64,
+    /// What makes the fit's numbers doubtful, one sentence each (empty for a sound fit):
+    /// non-finite statistics, parameters the data do not identify, an ill-conditioned
+    /// Jacobian. A fit with non-finite statistics is also not `converged`.
+    pub warnings: Vec<String>,
+}
+
+impl FitReport {
+    /// No warning: every parameter finite and determined by the data (a standard error below
+    /// [`IDENTIFIED_RELATIVE_STDERR`] times its magnitude), a well-conditioned Jacobian.
+    pub fn identifiable(&self) -> bool {
+        self.warnings.is_empty()
+    }
+}
+
+/// A parameter whose standard error exceeds this multiple of its magnitude is not identified
+/// by the data (a 100-fold uncertainty: the data say nothing about it).
+pub const IDENTIFIED_RELATIVE_STDERR: f64 = 100.0;
+
+/// The condition number of the column-scaled Jacobian above which its covariance carries no
+/// digits worth reporting (half of double precision's).
+pub const ILL_CONDITIONED: f64 = 1e8;
+
+fn diagnose(
+    names: &[String],
+    params: &[f64],
+    stderr: &[f64],
+    rss: f64,
+    condition: f64,
+) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if !rss.is_finite() {
+        warnings.push(format!(
+            "the residual sum of squares is {rss}: the data or the model overflow double precision"
+        ));
+    }
+    for ((name, &value), &se) in names.iter().zip(params).zip(stderr) {
+        if !value.is_finite() || !se.is_finite() {
+            warnings.push(format!("{name} = {value} ± {se} is not finite"));
+        } else if se > IDENTIFIED_RELATIVE_STDERR * value.abs() {
+            warnings.push(format!(
+                "{name} = {value:e} ± {se:e} is not identified by the data (its standard error \
+                 is more than {IDENTIFIED_RELATIVE_STDERR}× its value): fix it, or give data \
+                 that constrain it"
+            ));
+        }
+    }
+    if condition.is_nan() || condition > ILL_CONDITIONED {
+        warnings.push(format!(
+            "the Jacobian is ill-conditioned (condition number {condition:.2e}): parameters are \
+             nearly dependent and their errors unreliable"
+        ));
+    }
+    warnings
 }
 
 /// The weighted residuals of a curve fit.
@@ -355,6 +408,10 @@ pub(crate) fn report(prep: &Prepared<'_>, sol: LmSolution) -> Result<FitReport, 
             cov[(i, j)] / (stderr[i] * stderr[j])
         }
     });
+    let warnings = diagnose(&prep.names, &sol.params, &stderr, sol.rss, condition);
+    let finite = sol.rss.is_finite()
+        && sol.params.iter().all(|v| v.is_finite())
+        && stderr.iter().all(|s| s.is_finite());
     Ok(FitReport {
         names: prep.names.clone(),
         params: sol.params,
@@ -367,13 +424,15 @@ pub(crate) fn report(prep: &Prepared<'_>, sol: LmSolution) -> Result<FitReport, 
         n_points: n,
         iterations: sol.iterations,
         evaluations: sol.evaluations + extra,
-        converged: sol.reason.converged(),
+        // a fit whose statistics are not finite has not converged to anything reportable
+        converged: sol.reason.converged() && finite,
         reason: sol.reason,
         at_bound: sol.at_bound,
         log_space: prep.residuals.log_space,
         weighted: prep.weighted,
         analytic_jacobian: sol.analytic_jacobian,
         condition,
+        warnings,
     })
 }
 

@@ -156,6 +156,7 @@ impl Law {
             .filter(|(a, b)| a.is_finite() && b.is_finite() && **b > 0.0)
             .map(|(&a, &b)| (a, b.ln()))
             .collect();
+        let pts = thin_for_start(pts);
         let max_x = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let fixed_ln_y0 = if self.has_y0() || self.kind == LawKind::ShiftedPower {
             None
@@ -246,6 +247,7 @@ impl Law {
             .filter(|(a, b)| a.is_finite() && b.is_finite() && **a >= 0.0)
             .map(|(&a, &b)| (a, b))
             .collect();
+        let raw = thin_for_start(raw);
         let max_x = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let fixed_y0 = (!self.has_y0()).then_some(self.y0);
         let (lower, upper) = self.bounds(x);
@@ -527,6 +529,21 @@ fn solve3(a: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
 }
 
 /// (Cmax, ln prefactor, m) minimising the log-space residual of the linearised power law.
+/// The most points a start heuristic looks at. A start only has to land in the basin of the
+/// minimum (the fit itself uses every point); its grid searches pass over the points a few
+/// hundred times, which for a million rows would cost more than the fit.
+pub const START_POINTS: usize = 4096;
+
+/// Every k-th point, so that at most [`START_POINTS`] remain (unchanged below that, so small
+/// data sets start exactly as before).
+fn thin_for_start(points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    if points.len() <= START_POINTS {
+        return points;
+    }
+    let stride = points.len().div_ceil(START_POINTS);
+    points.into_iter().step_by(stride).collect()
+}
+
 fn power_start(pts: &[(f64, f64)], max_x: f64, fixed_ln_y0: Option<f64>) -> (f64, f64, f64) {
     let base = if max_x > 0.0 { max_x } else { 1.0 };
     let rss_at = |u: f64| -> (f64, f64, f64) {

@@ -190,6 +190,9 @@ pub fn execute(args: FitArgs) -> anyhow::Result<()> {
     } else {
         emit(&report_table(&report, &header));
     }
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
     finish(report.converged, "fit")
 }
 
@@ -546,6 +549,8 @@ fn report_json(r: &FitReport) -> Map<String, Value> {
     o.insert("weighted".into(), json!(r.weighted));
     o.insert("analytic_jacobian".into(), json!(r.analytic_jacobian));
     o.insert("condition".into(), json!(r.condition));
+    o.insert("identifiable".into(), json!(r.identifiable()));
+    o.insert("warnings".into(), json!(r.warnings));
     let at: Vec<&String> = r
         .names
         .iter()
@@ -645,6 +650,9 @@ fn params_block(r: &FitReport, out: &mut String) {
             "finite-difference"
         }
     );
+    for w in &r.warnings {
+        let _ = writeln!(out, "  WARNING: {w}");
+    }
     if r.names.len() > 1 {
         let _ = writeln!(out, "  correlation:");
         let _ = write!(out, "  {:<w$}", "");

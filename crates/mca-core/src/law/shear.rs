@@ -32,8 +32,8 @@ impl ShearLaw {
     /// Δu^t = [r (n^(n+1) − n^n) − (q_ij Δθ_i + q_ji Δθ_j) × n_mid]⊥, projected onto the plane
     /// ⊥ n^(n+1), with n_mid = ½(n^n + n^(n+1)). The first term is S0's r Δφ × n; evaluating the
     /// rotation term at the midpoint direction makes a rigid rotation produce Δu = O(α³) per step
-    /// instead of O(α²) (with n^(n+1) the error accumulates as G α²; measured 8 % of a
-    /// 3 MPa pre-stress over 0.5 rad in 2000 steps). q_ij + q_ji = r.
+    /// instead of O(α²) (with n^(n+1) the error accumulates as G α²; the objectivity test of
+    /// the integration tests measures it). q_ij + q_ji = r.
     #[inline(always)]
     pub fn increment(
         &self,
