@@ -39,7 +39,7 @@ fn loaded(base: f64, height: f64, threads: usize) -> (Simulation, usize) {
     for _ in 0..20 {
         sim.step().unwrap();
     }
-    let bytes = sim.state().memory_bytes() / sample.len();
+    let bytes = sim.memory_bytes() / sample.len();
     (sim, bytes)
 }
 

@@ -467,7 +467,7 @@ impl<'s> CompressionRun<'s> {
             surface_rule: engine.surface_rule.name(),
             rotation_law: engine.rotation_law.name(),
             predictor: engine.predictor.name(),
-            memory_bytes_per_automaton: sim.state().memory_bytes() as f64 / n as f64,
+            memory_bytes_per_automaton: sim.memory_bytes() as f64 / n as f64,
         };
         let complete = matches!(
             stop,

@@ -72,6 +72,7 @@ pub mod state;
 pub mod step;
 pub mod surface;
 pub mod timestep;
+mod workspace;
 
 pub use compression::{CompressionScene, RunReport, StopReason, Summary, run_compression};
 pub use error::CoreError;

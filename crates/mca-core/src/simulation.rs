@@ -3,7 +3,8 @@
 //!
 //! Owns: validation of the engine knobs (once, at construction: the step itself never fails
 //! except through the non-finite chokepoint), the explicit parallelism (a rayon pool of
-//! `threads` workers, faer-style: no global pool), the energy account and the step counter.
+//! `threads` workers, faer-style: no global pool), the step workspace (allocated here once, so
+//! the step allocates nothing), the energy account and the step counter.
 //! Knows nothing about scenes, observers or files.
 
 use mca_lattice::Sample;
@@ -17,6 +18,7 @@ use crate::state::State;
 use crate::step::{AUTOMATON_CHUNK, Partial, Predictor, StageTimers, StepConstants, step};
 use crate::surface::SurfaceRule;
 use crate::timestep;
+use crate::workspace::StepWorkspace;
 
 /// Numerical knobs of the engine. Every field has a documented default ([`EngineParams::default`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -166,6 +168,9 @@ pub struct Energy {
 /// A running simulation.
 pub struct Simulation {
     state: State,
+    /// The stage scratch, kept out of `state` because its contents mean different things at
+    /// different stages of a step and nothing outside the step should read them.
+    workspace: StepWorkspace,
     material: Material,
     params: EngineParams,
     constants: StepConstants,
@@ -233,8 +238,10 @@ impl Simulation {
             ..constants
         };
         let chunks = state.n_automata().div_ceil(AUTOMATON_CHUNK);
+        let workspace = StepWorkspace::new(state.n_pairs());
         Ok(Simulation {
             state,
+            workspace,
             material: *material,
             params: *params,
             constants,
@@ -287,13 +294,14 @@ impl Simulation {
         };
         let Simulation {
             state,
+            workspace,
             constants,
             pool,
             partials,
             timers,
             ..
         } = self;
-        let out = pool.install(|| step(state, constants, &half, &end, partials, timers));
+        let out = pool.install(|| step(state, workspace, constants, &half, &end, partials, timers));
         self.steps += 1;
         self.time_s += self.constants.dt;
         self.broken += out.newly_broken;
@@ -330,6 +338,11 @@ impl Simulation {
 
     pub fn state(&self) -> &State {
         &self.state
+    }
+
+    /// Memory held by the state and the step workspace, in bytes (capacities of every array).
+    pub fn memory_bytes(&self) -> usize {
+        self.state.memory_bytes() + self.workspace.memory_bytes()
     }
 
     /// Mutable access for set-up (initial velocities, imposed displacements in tests). Changing

@@ -81,12 +81,6 @@ pub struct Pairs {
     pub area: Vec<f64>,
     /// Contact distance r_c of a broken pair: open while r ≥ r_c (∞ while bonded).
     pub contact_distance: Vec<f64>,
-    /// Scratch: the normal distance increment of the step in progress (stages B–F), then the
-    /// contact arm q_ij (stages F–H).
-    pub(crate) distance_increment: Vec<f64>,
-    /// Scratch: slot 2 holds r^(n+1) from stage B to F; slots 0–1 the trial mean-stress
-    /// contributions q_ij S σ, q_ji S σ (stages D–E); then the pair force F_p on `first` (F–G).
-    pub(crate) scratch: Vec<[f64; 3]>,
 }
 
 /// The whole state plus the constants every stage needs.
@@ -208,8 +202,6 @@ impl State {
             moment: vec![[0.0; 3]; np],
             area: area_factor.iter().map(|a| a * s0).collect(),
             contact_distance: vec![f64::INFINITY; np],
-            distance_increment: vec![0.0; np],
-            scratch: vec![[0.0; 3]; np],
         };
         Ok(State {
             automata,
@@ -313,8 +305,6 @@ impl State {
             + v3(&p.moment)
             + f(&p.area)
             + f(&p.contact_distance)
-            + f(&p.distance_increment)
-            + v3(&p.scratch)
             + f(&self.divisor)
             + size_of_val(self)
     }

@@ -31,6 +31,7 @@ use crate::fracture::{Fracture, FractureCriterion};
 use crate::law::{CoulombContact, NormalLaw, Rotation, RotationLaw, ShearLaw};
 use crate::material::Material;
 use crate::state::{Automata, PairState, Pairs, State, add, cross, dot, norm, scale, sub};
+use crate::workspace::{NEXT_DISTANCE, StepWorkspace, TRIAL_FIRST, TRIAL_SECOND};
 
 /// Pairs per parallel work item.
 const PAIR_CHUNK: usize = 1024;
@@ -159,9 +160,11 @@ pub(crate) struct StepOutcome {
     pub non_finite: Option<u32>,
 }
 
-/// Runs one step on `state` (called inside the simulation's thread pool).
+/// Runs one step on `state`, with `workspace` (sized to it) for the stage scratch (called
+/// inside the simulation's thread pool).
 pub(crate) fn step(
     state: &mut State,
+    workspace: &mut StepWorkspace,
     k: &StepConstants,
     bc_half: &Prescribed,
     bc_end: &Prescribed,
@@ -175,22 +178,28 @@ pub(crate) fn step(
         ..
     } = state;
     let radius = *radius;
+    // the buffers change meaning between stages (see `StepWorkspace`); each kernel names its
+    // slices by what they hold in that stage
+    let StepWorkspace {
+        pair_length,
+        pair_triple,
+    } = workspace;
     let t0 = Instant::now();
     kick_drift(automata, k.dt, bc_half);
     let t1 = Instant::now();
-    distances(pairs, &automata.position);
+    distances(pairs, &automata.position, pair_length, pair_triple);
     let t2 = Instant::now();
     match k.predictor {
         Predictor::TwoPass | Predictor::FourPass => {
-            predict(automata, pairs, k, radius);
+            predict(automata, pairs, pair_length, k, radius);
             let corrections = if k.predictor == Predictor::FourPass {
                 3
             } else {
                 1
             };
             for _ in 0..corrections {
-                trial(automata, pairs, k, radius);
-                correct(automata, pairs);
+                trial(automata, pairs, pair_length, pair_triple, k, radius);
+                correct(automata, pairs, pair_triple);
             }
         }
         Predictor::Lagged => {
@@ -202,14 +211,22 @@ pub(crate) fn step(
         }
     }
     let t3 = Instant::now();
-    pair_update(automata, pairs, k, radius);
+    pair_update(automata, pairs, pair_length, pair_triple, k, radius);
     let t4 = Instant::now();
-    gather_kick(automata, pairs, k, bc_end, partials);
+    gather_kick(
+        automata,
+        pairs,
+        pair_length,
+        pair_triple,
+        k,
+        bc_end,
+        partials,
+    );
     let t5 = Instant::now();
     let newly_broken = match k.fracture {
         Fracture::None => 0,
-        Fracture::Mises(c) => fracture(&mut *automata, pairs, &c),
-        Fracture::DruckerPrager(c) => fracture(&mut *automata, pairs, &c),
+        Fracture::Mises(c) => fracture(&mut *automata, pairs, pair_length, &c),
+        Fracture::DruckerPrager(c) => fracture(&mut *automata, pairs, pair_length, &c),
     };
     let t6 = Instant::now();
     timers.kick_drift += t1 - t0;
@@ -274,16 +291,20 @@ fn kick_drift(a: &mut Automata, dt: f64, bc: &Prescribed) {
         });
 }
 
-/// Stage B: distance increments and the open/contact state of broken pairs.
-fn distances(p: &mut Pairs, position: &[[f64; 3]]) {
+/// Stage B: distance increments, r^(n+1) (slot [`NEXT_DISTANCE`] of `next_distance`) and the
+/// open/contact state of broken pairs.
+fn distances(
+    p: &mut Pairs,
+    position: &[[f64; 3]],
+    distance_increment: &mut [f64],
+    next_distance: &mut [[f64; 3]],
+) {
     let Pairs {
         first,
         second,
         state,
         distance,
         contact_distance,
-        distance_increment,
-        scratch,
         ..
     } = p;
     let (first, second, distance, contact_distance) =
@@ -291,7 +312,7 @@ fn distances(p: &mut Pairs, position: &[[f64; 3]]) {
     (
         state.par_chunks_mut(PAIR_CHUNK),
         distance_increment.par_chunks_mut(PAIR_CHUNK),
-        scratch.par_chunks_mut(PAIR_CHUNK),
+        next_distance.par_chunks_mut(PAIR_CHUNK),
     )
         .into_par_iter()
         .enumerate()
@@ -303,8 +324,8 @@ fn distances(p: &mut Pairs, position: &[[f64; 3]]) {
                     position[second[p] as usize],
                     position[first[p] as usize],
                 ));
-                // r^(n+1) waits in the third scratch slot for the pair stage
-                keep[k][2] = r;
+                // r^(n+1) waits for the pair stage, which would otherwise take a second root
+                keep[k][NEXT_DISTANCE] = r;
                 if st[k] == PairState::Bonded {
                     dr[k] = r - distance[p];
                 } else {
@@ -322,7 +343,13 @@ fn distances(p: &mut Pairs, position: &[[f64; 3]]) {
 
 /// Stage C: predictor pass 1, Δσm_i = 2G Σ w Δr/(2R) / (1 − D Σ w) with w = R S_p / (3 V_i)
 /// over the pairs that interact (exact for a homogeneous strain of a full neighbourhood).
-fn predict(a: &mut Automata, p: &Pairs, k: &StepConstants, radius: f64) {
+fn predict(
+    a: &mut Automata,
+    p: &Pairs,
+    distance_increment: &[f64],
+    k: &StepConstants,
+    radius: f64,
+) {
     let Automata {
         mean_stress_increment,
         volume,
@@ -340,7 +367,7 @@ fn predict(a: &mut Automata, p: &Pairs, k: &StepConstants, radius: f64) {
                 for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
                     let q = q as usize;
                     if p.state[q] != PairState::Open {
-                        s += p.area[q] * p.distance_increment[q];
+                        s += p.area[q] * distance_increment[q];
                         omega += p.area[q];
                     }
                 }
@@ -350,8 +377,16 @@ fn predict(a: &mut Automata, p: &Pairs, k: &StepConstants, radius: f64) {
         });
 }
 
-/// Stage D: trial pair stresses with the pass-1 increments; stores q_ij S σ and q_ji S σ.
-fn trial(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
+/// Stage D: trial pair stresses with the pass-1 increments; stores q_ij S σ and q_ji S σ in
+/// slots [`TRIAL_FIRST`] and [`TRIAL_SECOND`] of `contributions`.
+fn trial(
+    a: &Automata,
+    p: &Pairs,
+    distance_increment: &[f64],
+    contributions: &mut [[f64; 3]],
+    k: &StepConstants,
+    radius: f64,
+) {
     let Pairs {
         first,
         second,
@@ -360,12 +395,10 @@ fn trial(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
         strain_first,
         strain_second,
         area,
-        distance_increment,
-        scratch,
         ..
     } = p;
     let dsm = &a.mean_stress_increment;
-    scratch
+    contributions
         .par_chunks_mut(PAIR_CHUNK)
         .enumerate()
         .for_each(|(c, out)| {
@@ -373,8 +406,8 @@ fn trial(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
             for m in 0..out.len() {
                 let q = p0 + m;
                 if state[q] == PairState::Open {
-                    out[m][0] = 0.0;
-                    out[m][1] = 0.0;
+                    out[m][TRIAL_FIRST] = 0.0;
+                    out[m][TRIAL_SECOND] = 0.0;
                     continue;
                 }
                 let (i, j) = (first[q] as usize, second[q] as usize);
@@ -385,15 +418,15 @@ fn trial(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
                     s = s.min(0.0);
                 }
                 let f = area[q] * s * radius;
-                // slot 2 keeps r^(n+1) from stage B
-                out[m][0] = f * (1.0 + strain_first[q] + de_ij);
-                out[m][1] = f * (1.0 + strain_second[q] + de_ji);
+                // the r^(n+1) slot is left for the pair stage
+                out[m][TRIAL_FIRST] = f * (1.0 + strain_first[q] + de_ij);
+                out[m][TRIAL_SECOND] = f * (1.0 + strain_second[q] + de_ji);
             }
         });
 }
 
 /// Stage E: Δσm_i = (1/(3V_i)) Σ q S σ_trial − σm_i^n.
-fn correct(a: &mut Automata, p: &Pairs) {
+fn correct(a: &mut Automata, p: &Pairs, contributions: &[[f64; 3]]) {
     let Automata {
         mean_stress_increment,
         mean_stress,
@@ -412,9 +445,9 @@ fn correct(a: &mut Automata, p: &Pairs) {
                 for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
                     let q = q as usize;
                     s += if p.first[q] as usize == i {
-                        p.scratch[q][0]
+                        contributions[q][TRIAL_FIRST]
                     } else {
-                        p.scratch[q][1]
+                        contributions[q][TRIAL_SECOND]
                     };
                 }
                 dsm[m] = s / (3.0 * volume[i]) - mean_stress[i];
@@ -422,8 +455,17 @@ fn correct(a: &mut Automata, p: &Pairs) {
         });
 }
 
-/// Stage F: the pair laws; leaves the pair force on `first` in `scratch`.
-fn pair_update(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
+/// Stage F: the pair laws. Reads Δr from `increment_then_arm` and r^(n+1) from
+/// `next_distance_then_force`, and overwrites them with the contact arm q_ij and the pair force
+/// on `first` for the gather.
+fn pair_update(
+    a: &Automata,
+    p: &mut Pairs,
+    increment_then_arm: &mut [f64],
+    next_distance_then_force: &mut [[f64; 3]],
+    k: &StepConstants,
+    radius: f64,
+) {
     let Pairs {
         first,
         second,
@@ -437,8 +479,6 @@ fn pair_update(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
         moment,
         area,
         contact_distance,
-        distance_increment,
-        scratch,
         ..
     } = p;
     let (first, second, area) = (&*first, &*second, &*area);
@@ -454,8 +494,8 @@ fn pair_update(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
         shear_stress.par_chunks_mut(PAIR_CHUNK),
         moment.par_chunks_mut(PAIR_CHUNK),
         contact_distance.par_chunks_mut(PAIR_CHUNK),
-        scratch.par_chunks_mut(PAIR_CHUNK),
-        distance_increment.par_chunks_mut(PAIR_CHUNK),
+        next_distance_then_force.par_chunks_mut(PAIR_CHUNK),
+        increment_then_arm.par_chunks_mut(PAIR_CHUNK),
     )
         .into_par_iter()
         .enumerate()
@@ -488,7 +528,7 @@ fn pair_update(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
                     let (i, j) = (first[q] as usize, second[q] as usize);
                     let rv = sub(x[j], x[i]);
                     // r^(n+1) computed by stage B (no second square root)
-                    let r = force[m][2];
+                    let r = force[m][NEXT_DISTANCE];
                     let inv_r = 1.0 / r;
                     let n = scale(rv, inv_r);
                     let dr = dr_arm[m];
@@ -564,6 +604,8 @@ fn pair_update(a: &Automata, p: &mut Pairs, k: &StepConstants, radius: f64) {
 fn gather_kick(
     a: &mut Automata,
     p: &Pairs,
+    contact_arm: &[f64],
+    pair_force: &[[f64; 3]],
     k: &StepConstants,
     bc: &Prescribed,
     partials: &mut [Partial],
@@ -610,10 +652,10 @@ fn gather_kick(
                 let mut s9 = [0.0; 9];
                 for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
                     let q = q as usize;
-                    let fp = p.scratch[q];
+                    let fp = pair_force[q];
                     let n = p.direction[q];
                     // the contact arm q_ij left by the pair stage; q_ji = r − q_ij
-                    let q_ij = p.distance_increment[q];
+                    let q_ij = contact_arm[q];
                     let sm_ = scale(p.moment[q], p.area[q]);
                     let arm = if p.first[q] as usize == i {
                         f = add(f, fp);
@@ -682,7 +724,12 @@ fn gather_kick(
 /// (weights q/r ∈ (0, 1)), so σ_eq(pair) ≤ max(σ_eq(σ_i), σ_eq(σ_j)). The per-automaton values
 /// are computed first (into the free Δσm scratch, which the next step's predictor overwrites)
 /// and pairs whose bound stays below the strength skip the pair tensor.
-fn fracture<C: FractureCriterion>(a: &mut Automata, p: &mut Pairs, criterion: &C) -> usize {
+fn fracture<C: FractureCriterion>(
+    a: &mut Automata,
+    p: &mut Pairs,
+    contact_arm: &[f64],
+    criterion: &C,
+) -> usize {
     {
         let Automata {
             mean_stress_increment,
@@ -707,10 +754,9 @@ fn fracture<C: FractureCriterion>(a: &mut Automata, p: &mut Pairs, criterion: &C
         state,
         distance,
         contact_distance,
-        distance_increment,
         ..
     } = p;
-    let (first, second, distance, arm) = (&*first, &*second, &*distance, &*distance_increment);
+    let (first, second, distance, arm) = (&*first, &*second, &*distance, contact_arm);
     let (stress, strength) = (&a.stress, &a.strength);
     (
         state.par_chunks_mut(PAIR_CHUNK),
