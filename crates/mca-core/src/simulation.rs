@@ -238,7 +238,7 @@ impl Simulation {
             ..constants
         };
         let chunks = state.n_automata().div_ceil(AUTOMATON_CHUNK);
-        let workspace = StepWorkspace::new(state.n_pairs());
+        let workspace = StepWorkspace::new(state.n_automata(), state.n_pairs());
         Ok(Simulation {
             state,
             workspace,

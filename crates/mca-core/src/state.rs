@@ -2,8 +2,10 @@
 //! pair quantity, indexed by `u32` ids (docs/model.md, "State and inertia").
 //!
 //! Owns: the layout, the construction from an `mca_lattice::Sample` (mass, inertia, volume,
-//! contact areas, initial distances and directions) and the scratch arrays the stages share.
-//! Knows nothing about the order of the stages or about loading.
+//! contact areas, initial distances and directions). Every array has one meaning between steps,
+//! so observers may read any of them; the intermediate values the stages hand each other within
+//! a step live in the step workspace of the simulation, not here. Knows nothing about the order
+//! of the stages or about loading.
 //!
 //! Units: SI. Stresses are tension-positive. Symmetric tensors are stored as
 //! `[xx, yy, zz, yz, xz, xy]`.
@@ -47,9 +49,6 @@ pub struct Automata {
     /// Mean stress σm^n = tr σ / 3 and σm^(n−1).
     pub mean_stress: Vec<f64>,
     pub mean_stress_prev: Vec<f64>,
-    /// Scratch: the mean-stress increment Δσm of the step in progress; after the fracture stage
-    /// it holds each automaton's equivalent stress under the criterion (the bound of its pairs).
-    pub mean_stress_increment: Vec<f64>,
     /// Strength σc_i.
     pub strength: Vec<f64>,
     /// Boundary-condition group (0 = free; the boundary condition defines the others).
@@ -183,7 +182,6 @@ impl State {
             stress: vec![[0.0; 6]; n],
             mean_stress: vec![0.0; n],
             mean_stress_prev: vec![0.0; n],
-            mean_stress_increment: vec![0.0; n],
             strength: vec![material.strength_pa; n],
             group,
         };
@@ -288,7 +286,6 @@ impl State {
             + a.stress.capacity() * 48
             + f(&a.mean_stress)
             + f(&a.mean_stress_prev)
-            + f(&a.mean_stress_increment)
             + f(&a.strength)
             + a.group.capacity()
             + u(&p.first)

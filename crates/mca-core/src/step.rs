@@ -17,7 +17,8 @@
 //! Determinism: every per-automaton sum runs over the automaton's own pair list in ascending
 //! order (a gather, no atomics), and the floating-point reductions (energies) are summed over
 //! fixed-size chunks in a fixed order, so the results are bit-identical for any thread count.
-//! The step allocates nothing: every scratch array lives in the state.
+//! The step allocates nothing: the stage scratch lives in a `StepWorkspace` the simulation
+//! allocates once, apart from the state that observers read.
 //!
 //! Owns: the order of operations and the per-stage timers. Knows nothing about scenes,
 //! observers or outputs.
@@ -181,6 +182,7 @@ pub(crate) fn step(
     // the buffers change meaning between stages (see `StepWorkspace`); each kernel names its
     // slices by what they hold in that stage
     let StepWorkspace {
+        automaton_stress,
         pair_length,
         pair_triple,
     } = workspace;
@@ -191,27 +193,36 @@ pub(crate) fn step(
     let t2 = Instant::now();
     match k.predictor {
         Predictor::TwoPass | Predictor::FourPass => {
-            predict(automata, pairs, pair_length, k, radius);
+            predict(automata, pairs, pair_length, automaton_stress, k, radius);
             let corrections = if k.predictor == Predictor::FourPass {
                 3
             } else {
                 1
             };
             for _ in 0..corrections {
-                trial(automata, pairs, pair_length, pair_triple, k, radius);
-                correct(automata, pairs, pair_triple);
+                trial(pairs, automaton_stress, pair_length, pair_triple, k, radius);
+                correct(automata, pairs, pair_triple, automaton_stress);
             }
         }
         Predictor::Lagged => {
-            let a = &mut *automata;
-            a.mean_stress_increment
+            let mean_stress_increment = &mut automaton_stress[..];
+            let a = &*automata;
+            mean_stress_increment
                 .par_iter_mut()
                 .zip(a.mean_stress.par_iter().zip(a.mean_stress_prev.par_iter()))
                 .for_each(|(d, (m, mp))| *d = m - mp);
         }
     }
     let t3 = Instant::now();
-    pair_update(automata, pairs, pair_length, pair_triple, k, radius);
+    pair_update(
+        automata,
+        pairs,
+        automaton_stress,
+        pair_length,
+        pair_triple,
+        k,
+        radius,
+    );
     let t4 = Instant::now();
     gather_kick(
         automata,
@@ -225,8 +236,8 @@ pub(crate) fn step(
     let t5 = Instant::now();
     let newly_broken = match k.fracture {
         Fracture::None => 0,
-        Fracture::Mises(c) => fracture(&mut *automata, pairs, pair_length, &c),
-        Fracture::DruckerPrager(c) => fracture(&mut *automata, pairs, pair_length, &c),
+        Fracture::Mises(c) => fracture(automata, pairs, pair_length, automaton_stress, &c),
+        Fracture::DruckerPrager(c) => fracture(automata, pairs, pair_length, automaton_stress, &c),
     };
     let t6 = Instant::now();
     timers.kick_drift += t1 - t0;
@@ -344,18 +355,14 @@ fn distances(
 /// Stage C: predictor pass 1, Δσm_i = 2G Σ w Δr/(2R) / (1 − D Σ w) with w = R S_p / (3 V_i)
 /// over the pairs that interact (exact for a homogeneous strain of a full neighbourhood).
 fn predict(
-    a: &mut Automata,
+    a: &Automata,
     p: &Pairs,
     distance_increment: &[f64],
+    mean_stress_increment: &mut [f64],
     k: &StepConstants,
     radius: f64,
 ) {
-    let Automata {
-        mean_stress_increment,
-        volume,
-        ..
-    } = a;
-    let volume = &*volume;
+    let volume = &a.volume;
     mean_stress_increment
         .par_chunks_mut(AUTOMATON_CHUNK)
         .enumerate()
@@ -380,8 +387,8 @@ fn predict(
 /// Stage D: trial pair stresses with the pass-1 increments; stores q_ij S σ and q_ji S σ in
 /// slots [`TRIAL_FIRST`] and [`TRIAL_SECOND`] of `contributions`.
 fn trial(
-    a: &Automata,
     p: &Pairs,
+    mean_stress_increment: &[f64],
     distance_increment: &[f64],
     contributions: &mut [[f64; 3]],
     k: &StepConstants,
@@ -397,7 +404,7 @@ fn trial(
         area,
         ..
     } = p;
-    let dsm = &a.mean_stress_increment;
+    let dsm = mean_stress_increment;
     contributions
         .par_chunks_mut(PAIR_CHUNK)
         .enumerate()
@@ -426,14 +433,8 @@ fn trial(
 }
 
 /// Stage E: Δσm_i = (1/(3V_i)) Σ q S σ_trial − σm_i^n.
-fn correct(a: &mut Automata, p: &Pairs, contributions: &[[f64; 3]]) {
-    let Automata {
-        mean_stress_increment,
-        mean_stress,
-        volume,
-        ..
-    } = a;
-    let (mean_stress, volume) = (&*mean_stress, &*volume);
+fn correct(a: &Automata, p: &Pairs, contributions: &[[f64; 3]], mean_stress_increment: &mut [f64]) {
+    let (mean_stress, volume) = (&a.mean_stress, &a.volume);
     mean_stress_increment
         .par_chunks_mut(AUTOMATON_CHUNK)
         .enumerate()
@@ -461,6 +462,7 @@ fn correct(a: &mut Automata, p: &Pairs, contributions: &[[f64; 3]]) {
 fn pair_update(
     a: &Automata,
     p: &mut Pairs,
+    mean_stress_increment: &[f64],
     increment_then_arm: &mut [f64],
     next_distance_then_force: &mut [[f64; 3]],
     k: &StepConstants,
@@ -482,7 +484,7 @@ fn pair_update(
         ..
     } = p;
     let (first, second, area) = (&*first, &*second, &*area);
-    let (x, w, dsm) = (&a.position, &a.angular_velocity, &a.mean_stress_increment);
+    let (x, w, dsm) = (&a.position, &a.angular_velocity, mean_stress_increment);
     let dt = k.dt;
     (
         state.par_chunks_mut(PAIR_CHUNK),
@@ -722,32 +724,27 @@ fn gather_kick(
 /// A criterion is a convex function of the tensor (Mises is a norm of the deviator; Drucker–Prager
 /// adds a linear term), and the pair tensor is a convex combination of the two automata's
 /// (weights q/r ∈ (0, 1)), so σ_eq(pair) ≤ max(σ_eq(σ_i), σ_eq(σ_j)). The per-automaton values
-/// are computed first (into the free Δσm scratch, which the next step's predictor overwrites)
-/// and pairs whose bound stays below the strength skip the pair tensor.
+/// are computed first, into `equivalent_stress` (the workspace buffer that held Δσm until the
+/// pair stage, so no array is added), and pairs whose bound stays below the strength skip the
+/// pair tensor.
 fn fracture<C: FractureCriterion>(
-    a: &mut Automata,
+    a: &Automata,
     p: &mut Pairs,
     contact_arm: &[f64],
+    equivalent_stress: &mut [f64],
     criterion: &C,
 ) -> usize {
-    {
-        let Automata {
-            mean_stress_increment,
-            stress,
-            ..
-        } = &mut *a;
-        let stress = &*stress;
-        mean_stress_increment
-            .par_chunks_mut(AUTOMATON_CHUNK)
-            .enumerate()
-            .for_each(|(c, eq)| {
-                let i0 = c * AUTOMATON_CHUNK;
-                for m in 0..eq.len() {
-                    eq[m] = criterion.equivalent_stress(&stress[i0 + m]);
-                }
-            });
-    }
-    let bound = &a.mean_stress_increment;
+    let stress = &a.stress;
+    equivalent_stress
+        .par_chunks_mut(AUTOMATON_CHUNK)
+        .enumerate()
+        .for_each(|(c, eq)| {
+            let i0 = c * AUTOMATON_CHUNK;
+            for m in 0..eq.len() {
+                eq[m] = criterion.equivalent_stress(&stress[i0 + m]);
+            }
+        });
+    let bound = &*equivalent_stress;
     let Pairs {
         first,
         second,

@@ -20,6 +20,12 @@ pub(crate) const TRIAL_SECOND: usize = 1;
 /// The stage scratch of one step, sized to one state.
 #[derive(Debug, Clone)]
 pub(crate) struct StepWorkspace {
+    /// One stress per automaton (Pa), two quantities in turn:
+    /// - stages C–F: the mean-stress increment Δσm_i of the step (written by the predictor, C and
+    ///   E, or by the lagged difference; read by D and F);
+    /// - stage H: the equivalent stress σ_eq(σ_i) under the fracture criterion, the upper bound
+    ///   of the pair values (written and read by H only).
+    pub automaton_stress: Vec<f64>,
     /// One length per pair (m), two quantities in turn:
     /// - stages B–F: the normal distance increment Δr of the step (min(r, r_c) for broken pairs);
     /// - stages F–H: the contact arm q_ij of `first`, q_ji = r − q_ij (written by F once it has
@@ -35,8 +41,9 @@ pub(crate) struct StepWorkspace {
 }
 
 impl StepWorkspace {
-    pub fn new(n_pairs: usize) -> StepWorkspace {
+    pub fn new(n_automata: usize, n_pairs: usize) -> StepWorkspace {
         StepWorkspace {
+            automaton_stress: vec![0.0; n_automata],
             pair_length: vec![0.0; n_pairs],
             pair_triple: vec![[0.0; 3]; n_pairs],
         }
@@ -44,7 +51,8 @@ impl StepWorkspace {
 
     /// Memory held by the workspace, in bytes (capacities of every array).
     pub fn memory_bytes(&self) -> usize {
-        self.pair_length.capacity() * 8
+        self.automaton_stress.capacity() * 8
+            + self.pair_length.capacity() * 8
             + self.pair_triple.capacity() * 24
             + std::mem::size_of_val(self)
     }
