@@ -9,10 +9,11 @@
 //!
 //! Code map: [`material`] (E, ν, ρ, σc → G, K, D, c_p), [`state`] (arrays), [`surface`]
 //! (free-surface rules), [`law`] (normal, shear, rotation, contact), [`fracture`] (criteria),
-//! [`boundary`] (kinematic conditions), [`timestep`] (dt and its limit), [`step`] (the stages),
-//! [`simulation`] (a stepped simulation with its own thread pool), [`observe`] (rows, progress,
-//! cancel), [`compression`] (the paper's scene and its summary), [`quasistatic`] (E_eff and ν_eff
-//! from a static solve of the linearised interaction, without time integration).
+//! [`boundary`] (kinematic conditions), [`timestep`] (dt and its limit), [`step`] (the stages,
+//! with their scratch in the private `workspace`), [`simulation`] (a stepped simulation with its
+//! own thread pool), [`observe`] (rows, progress, cancel), [`compression`] (the paper's scene and
+//! its summary), [`quasistatic`] (E_eff and ν_eff from a static solve of the linearised
+//! interaction, without time integration).
 //!
 //! ```
 //! use mca_core::{CompressionScene, EngineParams, Material, Recorder, run_compression};

@@ -4,8 +4,9 @@
 //!
 //! To keep the memory per automaton down, a buffer carries two or three quantities in turn; the
 //! stages that write and read each one are listed on the field, and the stage kernels take the
-//! buffers as slices named by what they hold in that stage. Nothing in here outlives the step:
-//! each quantity is written for every automaton or pair before any stage reads it.
+//! buffers as slices named by what they hold in that stage. No value is read outside the step
+//! that wrote it: each quantity is written for every automaton or pair before any stage reads
+//! it, so the contents between steps mean nothing (which is why they are not in the state).
 //!
 //! Owns: the layout of the stage scratch and which stage uses which slot. Knows nothing about
 //! the laws.
