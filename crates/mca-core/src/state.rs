@@ -2,8 +2,10 @@
 //! pair quantity, indexed by `u32` ids (docs/model.md, "State and inertia").
 //!
 //! Owns: the layout, the construction from an `mca_lattice::Sample` (mass, inertia, volume,
-//! contact areas, initial distances and directions) and the scratch arrays the stages share.
-//! Knows nothing about the order of the stages or about loading.
+//! contact areas, initial distances and directions). Every array has one meaning between steps,
+//! so observers may read any of them; the intermediate values the stages hand each other within
+//! a step live in the step workspace of the simulation, not here. Knows nothing about the order
+//! of the stages or about loading.
 //!
 //! Units: SI. Stresses are tension-positive. Symmetric tensors are stored as
 //! `[xx, yy, zz, yz, xz, xy]`.
@@ -47,9 +49,6 @@ pub struct Automata {
     /// Mean stress σm^n = tr σ / 3 and σm^(n−1).
     pub mean_stress: Vec<f64>,
     pub mean_stress_prev: Vec<f64>,
-    /// Scratch: the mean-stress increment Δσm of the step in progress; after the fracture stage
-    /// it holds each automaton's equivalent stress under the criterion (the bound of its pairs).
-    pub mean_stress_increment: Vec<f64>,
     /// Strength σc_i.
     pub strength: Vec<f64>,
     /// Boundary-condition group (0 = free; the boundary condition defines the others).
@@ -81,12 +80,6 @@ pub struct Pairs {
     pub area: Vec<f64>,
     /// Contact distance r_c of a broken pair: open while r ≥ r_c (∞ while bonded).
     pub contact_distance: Vec<f64>,
-    /// Scratch: the normal distance increment of the step in progress (stages B–F), then the
-    /// contact arm q_ij (stages F–H).
-    pub(crate) distance_increment: Vec<f64>,
-    /// Scratch: slot 2 holds r^(n+1) from stage B to F; slots 0–1 the trial mean-stress
-    /// contributions q_ij S σ, q_ji S σ (stages D–E); then the pair force F_p on `first` (F–G).
-    pub(crate) scratch: Vec<[f64; 3]>,
 }
 
 /// The whole state plus the constants every stage needs.
@@ -189,7 +182,6 @@ impl State {
             stress: vec![[0.0; 6]; n],
             mean_stress: vec![0.0; n],
             mean_stress_prev: vec![0.0; n],
-            mean_stress_increment: vec![0.0; n],
             strength: vec![material.strength_pa; n],
             group,
         };
@@ -208,8 +200,6 @@ impl State {
             moment: vec![[0.0; 3]; np],
             area: area_factor.iter().map(|a| a * s0).collect(),
             contact_distance: vec![f64::INFINITY; np],
-            distance_increment: vec![0.0; np],
-            scratch: vec![[0.0; 3]; np],
         };
         Ok(State {
             automata,
@@ -296,7 +286,6 @@ impl State {
             + a.stress.capacity() * 48
             + f(&a.mean_stress)
             + f(&a.mean_stress_prev)
-            + f(&a.mean_stress_increment)
             + f(&a.strength)
             + a.group.capacity()
             + u(&p.first)
@@ -313,8 +302,6 @@ impl State {
             + v3(&p.moment)
             + f(&p.area)
             + f(&p.contact_distance)
-            + f(&p.distance_increment)
-            + v3(&p.scratch)
             + f(&self.divisor)
             + size_of_val(self)
     }
