@@ -10,6 +10,7 @@ mod fig11;
 mod fig6;
 mod fig7;
 mod fig8;
+mod peer_bench;
 mod plot;
 mod porosity_figure;
 mod rotation_study;
@@ -98,6 +99,13 @@ enum Task {
     /// What sets the modulus at high porosity: size convergence, load-free fragments,
     /// pore-free loading layers, the strain window of E (writes docs/reports/high-porosity.md).
     TailStudy(ReproArgs),
+    /// mca's explicit step beside LAMMPS (Debian's `lammps`) on the same fcc brick, alternated in
+    /// one window, with the ratios (writes docs/reports/peer-bench.md).
+    PeerBench {
+        /// Repetitions of the alternation (the report gives medians).
+        #[arg(long, default_value_t = 2)]
+        repeats: usize,
+    },
     /// The relative-rotation law (Eq. 14 against the harmonic mean) against porosity, static
     /// moduli beside the paper's Eq. 15 (writes docs/reports/rotation-law.md).
     RotationStudy {
@@ -164,6 +172,7 @@ fn main() -> Result<()> {
             seeds.as_deref().unwrap_or(rotation_study::DEFAULT_SEEDS),
             threads,
         ),
+        Task::PeerBench { repeats } => peer_bench::run(repeats),
         Task::Tradeoff(a) => {
             let out = out_dir(&a, "tradeoff");
             tradeoff::run(&a.preset, &out, parallel(a.parallel))

@@ -6,7 +6,7 @@
 //! Exit codes: 0 success, 2 bad input (usage, scene or data errors; nothing written),
 //! 1 a run that failed after it started (what was computed is kept and marked incomplete).
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 use mca_cli::{commands, error};
 
 /// Movable cellular automaton simulations of porous brittle ceramics.
@@ -26,11 +26,18 @@ enum Command {
     Run(commands::run::RunArgs),
     /// The effective modulus and Poisson ratio of a scene from a quasi-static solve (no time
     /// integration, no strength): `mca run` with `run.solver = "static"`.
-    Modulus(commands::run::RunArgs),
+    Modulus(commands::run::ModulusArgs),
     /// Build the sample of a scene and report porosity, counts and pore clusters.
     Sample(commands::sample::SampleArgs),
     /// Fit a porosity law or a user formula to tabulated data (Levenberg–Marquardt).
     Fit(commands::fit::FitArgs),
+    /// Print a shell completion script: `mca completions bash > /etc/bash_completion.d/mca`.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print the man page (roff): `mca man > mca.1 && man ./mca.1`.
+    Man,
 }
 
 fn main() {
@@ -44,9 +51,22 @@ fn main() {
     let result = match cli.command {
         Command::Percolation(cmd) => commands::percolation::execute(cmd),
         Command::Run(args) => commands::run::execute(args),
-        Command::Modulus(args) => commands::run::execute_with(args, true),
+        Command::Modulus(args) => commands::run::execute_modulus(args),
         Command::Sample(args) => commands::sample::execute(args),
         Command::Fit(args) => commands::fit::execute(args),
+        Command::Completions { shell } => {
+            let mut out = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "mca", &mut out);
+            mca_cli::outln!("{}", String::from_utf8_lossy(&out).trim_end());
+            Ok(())
+        }
+        Command::Man => {
+            let mut out = Vec::new();
+            clap_mangen::Man::new(Cli::command())
+                .render(&mut out)
+                .map_err(anyhow::Error::new)
+                .map(|()| mca_cli::outln!("{}", String::from_utf8_lossy(&out).trim_end()))
+        }
     };
     if let Err(err) = result {
         eprintln!("error: {err:#}");

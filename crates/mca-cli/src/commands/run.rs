@@ -39,7 +39,7 @@ pub struct RunArgs {
     /// Override a scene key, e.g. `--set sample.porosity=0.3` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Output directory (diagram.csv, summary.json, scene.toml, VTK files).
+    /// Output directory (summary.json, diagram.csv, scene.toml, log.txt, run.pvd and vtk/).
     #[arg(long, default_value = "mca-out")]
     pub out: PathBuf,
     /// Print the summary as one JSON object on stdout.
@@ -48,13 +48,47 @@ pub struct RunArgs {
     /// Worker threads (overrides engine.threads; results are identical for any value).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Write a VTK snapshot every EVERY steps (overrides output.vtk_every_steps).
+    /// Write a VTK frame at step 0, every EVERY steps and at the end (overrides
+    /// output.vtk_every_steps); binary, compressed, indexed by run.pvd for ParaView.
     #[arg(long, value_name = "EVERY")]
     pub vtk: Option<u64>,
 }
 
+/// The flags of `mca modulus`: those of `mca run` without `--vtk` (a static solve has no time
+/// steps to snapshot).
+#[derive(Args)]
+pub struct ModulusArgs {
+    /// Scene file (TOML). Without it, the embedded default scene.
+    pub scene: Option<PathBuf>,
+    /// Override a scene key, e.g. `--set sample.porosity=0.3` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Output directory (summary.json, scene.toml).
+    #[arg(long, default_value = "mca-out")]
+    pub out: PathBuf,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Worker threads (overrides engine.threads; results are identical for any value).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
 pub fn execute(args: RunArgs) -> Result<()> {
     execute_with(args, false)
+}
+
+/// `mca modulus`: `mca run` with `run.solver = "static"`.
+pub fn execute_modulus(args: ModulusArgs) -> Result<()> {
+    let args = RunArgs {
+        scene: args.scene,
+        sets: args.sets,
+        out: args.out,
+        json: args.json,
+        threads: args.threads,
+        vtk: None,
+    };
+    execute_with(args, true)
 }
 
 /// `mca run`, or `mca modulus` when `force_static` (the scene's solver becomes "static").

@@ -10,7 +10,8 @@ use mca_core::fracture::{FractureCriterion, Mises};
 use super::vtk::{VtkSnapshot, write_vtu};
 
 /// Writes the state as one `.vtu`: automata as points with displacement (from `reference`),
-/// velocity, mean and Mises stress and their broken-pair count; pairs as lines with their state.
+/// velocity, mean and Mises stress, their broken-pair count, radius and id (the automaton's
+/// index in the sample, stable across the frames of a run); pairs as lines with their state.
 pub fn write_state_vtu(
     path: &Path,
     state: &State,
@@ -44,13 +45,17 @@ pub fn write_state_vtu(
             }
         })
         .collect();
+    let ids: Vec<i64> = (0..n as i64).collect();
+    let radius = vec![state.radius; n];
     let snap = VtkSnapshot {
         points: pos,
         point_scalars: vec![
             ("mean_stress_pa", &state.automata.mean_stress),
             ("mises_stress_pa", &mises),
             ("broken_pairs", &broken),
+            ("radius_m", &radius),
         ],
+        point_ints: vec![("automaton_id", &ids)],
         point_vectors: vec![
             ("displacement_m", &displacement),
             ("velocity_m_s", &state.automata.velocity),

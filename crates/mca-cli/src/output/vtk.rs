@@ -5,7 +5,8 @@
 //! and the pairs as line cells between automaton centres. Cell data `pair_state` is 1 for a
 //! linked pair, 0 for an unlinked (broken) pair and −1 for the automaton vertex cells, so a
 //! threshold filter on it shows the crack pattern as in the paper's Figs. 5 and 6.
-//! Knows nothing about the physics: it writes the arrays it is given.
+//! Arrays are binary, appended and zlib-compressed, as ParaView writes them. Knows nothing
+//! about the physics: it writes the arrays it is given.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -16,6 +17,8 @@ use super::atomic::write_atomic;
 pub struct VtkSnapshot<'a> {
     pub points: &'a [[f64; 3]],
     pub point_scalars: Vec<(&'a str, &'a [f64])>,
+    /// Integer point fields (the automaton id).
+    pub point_ints: Vec<(&'a str, &'a [i64])>,
     pub point_vectors: Vec<(&'a str, &'a [[f64; 3]])>,
     /// Line cells as (automaton, automaton).
     pub lines: &'a [[u32; 2]],
@@ -23,75 +26,153 @@ pub struct VtkSnapshot<'a> {
     pub line_state: &'a [i32],
 }
 
-/// Writes one `.vtu` file (ASCII XML, readable by ParaView and VTK-reading crates).
+/// The arrays of a piece, in the order they are appended: XML attributes and raw
+/// little-endian bytes.
+struct Appended {
+    xml: String,
+    data: Vec<u8>,
+}
+
+impl Appended {
+    /// Adds one array: its `<DataArray>` element (pointing at the appended offset) and its
+    /// block, zlib-compressed, behind the VTK header of UInt64 words (number of blocks, block
+    /// size, last block size, compressed size).
+    fn push(&mut self, vtk_type: &str, attributes: &str, raw: Vec<u8>) -> std::io::Result<()> {
+        use std::io::Write as _;
+        let _ = writeln!(
+            self.xml,
+            "<DataArray type=\"{vtk_type}\" {attributes} format=\"appended\" offset=\"{}\"/>",
+            self.data.len()
+        );
+        if raw.is_empty() {
+            for word in [0u64, 0, 0] {
+                self.data.extend_from_slice(&word.to_le_bytes());
+            }
+            return Ok(());
+        }
+        let mut encoder = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::fast());
+        encoder.write_all(&raw)?;
+        let compressed = encoder.finish()?;
+        for word in [
+            1u64,
+            raw.len() as u64,
+            raw.len() as u64,
+            compressed.len() as u64,
+        ] {
+            self.data.extend_from_slice(&word.to_le_bytes());
+        }
+        self.data.extend_from_slice(&compressed);
+        Ok(())
+    }
+}
+
+fn f64_bytes(values: impl Iterator<Item = f64>) -> Vec<u8> {
+    values.flat_map(f64::to_le_bytes).collect()
+}
+
+fn i64_bytes(values: impl Iterator<Item = i64>) -> Vec<u8> {
+    values.flat_map(i64::to_le_bytes).collect()
+}
+
+/// Writes one `.vtu` file: XML with every array in binary appended data, zlib-compressed
+/// (ParaView's own format; a frame of 42 000 automata is a few MB instead of tens in ASCII).
 pub fn write_vtu(path: &Path, snap: &VtkSnapshot) -> std::io::Result<()> {
     let n_points = snap.points.len();
     let n_lines = snap.lines.len();
     assert_eq!(snap.line_state.len(), n_lines, "one state per line");
-    let mut s = String::with_capacity(64 * (n_points + n_lines));
-    s.push_str("<?xml version=\"1.0\"?>\n");
-    s.push_str(
-        "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n",
-    );
-    s.push_str("<UnstructuredGrid>\n");
-    let _ = writeln!(
-        s,
-        "<Piece NumberOfPoints=\"{n_points}\" NumberOfCells=\"{}\">",
-        n_points + n_lines
-    );
-
-    s.push_str("<PointData>\n");
+    let mut point_data = Appended {
+        xml: String::new(),
+        data: Vec::new(),
+    };
     for (name, values) in &snap.point_scalars {
         assert_eq!(values.len(), n_points, "point field {name}");
-        let _ = writeln!(
-            s,
-            "<DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">"
-        );
-        push_numbers(&mut s, values.iter().copied());
-        s.push_str("</DataArray>\n");
+        point_data.push(
+            "Float64",
+            &format!("Name=\"{name}\""),
+            f64_bytes(values.iter().copied()),
+        )?;
+    }
+    for (name, values) in &snap.point_ints {
+        assert_eq!(values.len(), n_points, "point field {name}");
+        point_data.push(
+            "Int64",
+            &format!("Name=\"{name}\""),
+            i64_bytes(values.iter().copied()),
+        )?;
     }
     for (name, values) in &snap.point_vectors {
         assert_eq!(values.len(), n_points, "point field {name}");
-        let _ = writeln!(
-            s,
-            "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">"
-        );
-        push_numbers(&mut s, values.iter().flatten().copied());
-        s.push_str("</DataArray>\n");
+        point_data.push(
+            "Float64",
+            &format!("Name=\"{name}\" NumberOfComponents=\"3\""),
+            f64_bytes(values.iter().flatten().copied()),
+        )?;
     }
-    s.push_str("</PointData>\n");
-
-    s.push_str("<CellData>\n<DataArray type=\"Int32\" Name=\"pair_state\" format=\"ascii\">\n");
-    push_ints(
-        &mut s,
-        std::iter::repeat_n(-1i64, n_points).chain(snap.line_state.iter().map(|&v| v as i64)),
-    );
-    s.push_str("</DataArray>\n</CellData>\n");
-
-    s.push_str(
-        "<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n",
-    );
-    push_numbers(&mut s, snap.points.iter().flatten().copied());
-    s.push_str("</DataArray>\n</Points>\n");
-
-    s.push_str("<Cells>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
-    push_ints(
-        &mut s,
-        (0..n_points as i64).chain(snap.lines.iter().flat_map(|l| [l[0] as i64, l[1] as i64])),
-    );
-    s.push_str("</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
-    push_ints(
-        &mut s,
-        (1..=n_points as i64).chain((1..=n_lines as i64).map(|k| n_points as i64 + 2 * k)),
-    );
+    // the other sections continue the same appended block, so they share its offsets
+    let mut rest = Appended {
+        xml: String::new(),
+        data: point_data.data,
+    };
+    rest.push(
+        "Int32",
+        "Name=\"pair_state\"",
+        std::iter::repeat_n(-1i32, n_points)
+            .chain(snap.line_state.iter().copied())
+            .flat_map(i32::to_le_bytes)
+            .collect(),
+    )?;
+    let cell_xml = std::mem::take(&mut rest.xml);
+    rest.push(
+        "Float64",
+        "NumberOfComponents=\"3\"",
+        f64_bytes(snap.points.iter().flatten().copied()),
+    )?;
+    let points_xml = std::mem::take(&mut rest.xml);
+    rest.push(
+        "Int64",
+        "Name=\"connectivity\"",
+        i64_bytes(
+            (0..n_points as i64).chain(snap.lines.iter().flat_map(|l| [l[0] as i64, l[1] as i64])),
+        ),
+    )?;
+    rest.push(
+        "Int64",
+        "Name=\"offsets\"",
+        i64_bytes(
+            (1..=n_points as i64).chain((1..=n_lines as i64).map(|k| n_points as i64 + 2 * k)),
+        ),
+    )?;
     // VTK_VERTEX = 1, VTK_LINE = 3
-    s.push_str("</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
-    push_ints(
-        &mut s,
-        std::iter::repeat_n(1i64, n_points).chain(std::iter::repeat_n(3i64, n_lines)),
+    rest.push(
+        "UInt8",
+        "Name=\"types\"",
+        std::iter::repeat_n(1u8, n_points)
+            .chain(std::iter::repeat_n(3u8, n_lines))
+            .collect(),
+    )?;
+    let cells_xml = std::mem::take(&mut rest.xml);
+
+    let mut out = String::with_capacity(4096);
+    out.push_str("<?xml version=\"1.0\"?>\n");
+    out.push_str(
+        "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" \
+         header_type=\"UInt64\" compressor=\"vtkZLibDataCompressor\">\n<UnstructuredGrid>\n",
     );
-    s.push_str("</DataArray>\n</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
-    write_atomic(path, s.as_bytes())
+    let _ = writeln!(
+        out,
+        "<Piece NumberOfPoints=\"{n_points}\" NumberOfCells=\"{}\">",
+        n_points + n_lines
+    );
+    let _ = write!(
+        out,
+        "<PointData>\n{}</PointData>\n<CellData>\n{cell_xml}</CellData>\n<Points>\n{points_xml}</Points>\n<Cells>\n{cells_xml}</Cells>\n",
+        point_data.xml
+    );
+    out.push_str("</Piece>\n</UnstructuredGrid>\n<AppendedData encoding=\"raw\">_");
+    let mut bytes = out.into_bytes();
+    bytes.extend_from_slice(&rest.data);
+    bytes.extend_from_slice(b"\n</AppendedData>\n</VTKFile>\n");
+    write_atomic(path, &bytes)
 }
 
 /// Writes a `.pvd` collection indexing `(time, file name relative to the .pvd)` entries.
@@ -109,41 +190,83 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> std::io::Result<()> 
     write_atomic(path, s.as_bytes())
 }
 
-fn push_numbers(s: &mut String, values: impl Iterator<Item = f64>) {
-    for (k, v) in values.enumerate() {
-        // VTK readers reject "NaN"/"inf" tokens inconsistently; snapshots are only taken of
-        // finite states, so a non-finite value is written as 0 rather than breaking the file
-        let v = if v.is_finite() { v } else { 0.0 };
-        let _ = write!(s, "{v:e}");
-        s.push(if k % 9 == 8 { '\n' } else { ' ' });
-    }
-    s.push('\n');
-}
-
-fn push_ints(s: &mut String, values: impl Iterator<Item = i64>) {
-    for (k, v) in values.enumerate() {
-        let _ = write!(s, "{v}");
-        s.push(if k % 20 == 19 { '\n' } else { ' ' });
-    }
-    s.push('\n');
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use vtkio::model::{Attribute, CellType, DataSet, Piece, VertexNumbers};
+    use std::collections::BTreeMap;
+    use std::io::Read as _;
+
+    /// Reads a file of [`write_vtu`] back the way VTK's XML reader does: the header's
+    /// `<DataArray>` elements give type, name and offset; at each offset of the appended block,
+    /// the UInt64 header (blocks, block size, last block size, compressed sizes) and the zlib
+    /// blocks. Returns each array's raw bytes by name (`Points` for the unnamed points).
+    fn read_back(bytes: &[u8]) -> (String, BTreeMap<String, (String, Vec<u8>)>) {
+        let marker = b"<AppendedData encoding=\"raw\">_";
+        let start = bytes
+            .windows(marker.len())
+            .position(|w| w == marker)
+            .expect("appended data")
+            + marker.len();
+        let xml = String::from_utf8(bytes[..start].to_vec()).unwrap();
+        let word = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+        let mut arrays = BTreeMap::new();
+        for element in xml.split("<DataArray ").skip(1) {
+            let attr = |key: &str| {
+                element
+                    .split(&format!("{key}=\""))
+                    .nth(1)
+                    .map(|r| r.split('"').next().unwrap().to_string())
+            };
+            let name = attr("Name").unwrap_or_else(|| "Points".into());
+            let offset: usize = attr("offset").unwrap().parse().unwrap();
+            let at = start + offset;
+            let blocks = word(at);
+            let mut raw = Vec::new();
+            let mut data = at + 24 + 8 * blocks;
+            for b in 0..blocks {
+                let size = word(at + 24 + 8 * b);
+                flate2::read::ZlibDecoder::new(&bytes[data..data + size])
+                    .read_to_end(&mut raw)
+                    .unwrap();
+                data += size;
+            }
+            if blocks > 0 {
+                assert_eq!(
+                    raw.len(),
+                    word(at + 8) * (blocks - 1) + word(at + 16),
+                    "{name}"
+                );
+            }
+            arrays.insert(name, (attr("type").unwrap(), raw));
+        }
+        (xml, arrays)
+    }
+
+    fn f64s(raw: &[u8]) -> Vec<f64> {
+        raw.chunks(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    }
+
+    fn i64s(raw: &[u8]) -> Vec<i64> {
+        raw.chunks(8)
+            .map(|c| i64::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    }
 
     #[test]
-    fn vtu_parses_back_with_a_vtk_reader() {
+    fn vtu_arrays_read_back_from_the_compressed_appended_block() {
         let dir = std::env::temp_dir().join(format!("mca-vtk-{}", std::process::id()));
         let points = [[0.0, 0.0, 0.0], [1e-6, 0.0, 0.0], [0.0, 1e-6, 0.0]];
         let mises = [1.0e9, 2.5e9, -3.0];
         let disp = [[0.0; 3], [1e-9, 0.0, 0.0], [0.0, -2e-9, 1e-10]];
         let lines = [[0, 1], [1, 2]];
         let state = [1, 0];
+        let ids = [0i64, 1, 2];
         let snap = VtkSnapshot {
             points: &points,
             point_scalars: vec![("mises_stress_pa", &mises)],
+            point_ints: vec![("automaton_id", &ids)],
             point_vectors: vec![("displacement_m", &disp)],
             lines: &lines,
             line_state: &state,
@@ -152,56 +275,33 @@ mod tests {
         write_vtu(&path, &snap).unwrap();
         write_pvd(&dir.join("run.pvd"), &[(0.0, "frame_000000.vtu".into())]).unwrap();
 
-        let vtk = vtkio::Vtk::import(&path).expect("vtkio parses the .vtu");
-        let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
-            panic!("not a grid")
-        };
-        let Piece::Inline(piece) = &pieces[0] else {
-            panic!("inline piece")
-        };
-        assert_eq!(piece.num_points(), 3);
-        let read_points: Vec<f64> = piece.points.clone().cast_into().unwrap();
+        let (xml, arrays) = read_back(&std::fs::read(&path).unwrap());
+        assert!(xml.contains("compressor=\"vtkZLibDataCompressor\""));
+        assert!(xml.contains("header_type=\"UInt64\""));
+        assert!(xml.contains("NumberOfPoints=\"3\" NumberOfCells=\"5\""));
         assert_eq!(
-            read_points,
+            f64s(&arrays["Points"].1),
             points.iter().flatten().copied().collect::<Vec<_>>()
         );
+        assert_eq!(f64s(&arrays["mises_stress_pa"].1), mises.to_vec());
         assert_eq!(
-            piece.cells.types,
-            vec![
-                CellType::Vertex,
-                CellType::Vertex,
-                CellType::Vertex,
-                CellType::Line,
-                CellType::Line
-            ]
-        );
-        let VertexNumbers::XML {
-            connectivity,
-            offsets,
-        } = &piece.cells.cell_verts
-        else {
-            panic!("xml cells")
-        };
-        assert_eq!(connectivity, &vec![0, 1, 2, 0, 1, 1, 2]);
-        assert_eq!(offsets, &vec![1, 2, 3, 5, 7]);
-        let find = |attrs: &[Attribute], name: &str| -> Vec<f64> {
-            attrs
-                .iter()
-                .find_map(|a| match a {
-                    Attribute::DataArray(d) if d.name == name => d.data.clone().cast_into(),
-                    _ => None,
-                })
-                .unwrap_or_else(|| panic!("array {name}"))
-        };
-        assert_eq!(find(&piece.data.point, "mises_stress_pa"), mises.to_vec());
-        assert_eq!(
-            find(&piece.data.point, "displacement_m"),
+            f64s(&arrays["displacement_m"].1),
             disp.iter().flatten().copied().collect::<Vec<_>>()
         );
-        assert_eq!(
-            find(&piece.data.cell, "pair_state"),
-            vec![-1.0, -1.0, -1.0, 1.0, 0.0]
-        );
+        assert_eq!(arrays["automaton_id"].0, "Int64");
+        assert_eq!(i64s(&arrays["automaton_id"].1), ids.to_vec());
+        assert_eq!(i64s(&arrays["connectivity"].1), vec![0, 1, 2, 0, 1, 1, 2]);
+        assert_eq!(i64s(&arrays["offsets"].1), vec![1, 2, 3, 5, 7]);
+        // VTK_VERTEX = 1, VTK_LINE = 3
+        assert_eq!(arrays["types"].1, vec![1, 1, 1, 3, 3]);
+        let pair_state: Vec<i32> = arrays["pair_state"]
+            .1
+            .chunks(4)
+            .map(|c| i32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        assert_eq!(pair_state, vec![-1, -1, -1, 1, 0]);
+        let pvd = std::fs::read_to_string(dir.join("run.pvd")).unwrap();
+        assert!(pvd.contains("file=\"frame_000000.vtu\""));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

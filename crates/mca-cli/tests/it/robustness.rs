@@ -365,3 +365,16 @@ fn a_closed_stdout_is_not_a_panic() {
         assert!(!stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
     }
 }
+
+/// Shell completions and the man page come from the same clap definitions as the commands.
+#[test]
+fn completions_and_man_page_are_generated() {
+    let o = mca(&["completions", "bash"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("_mca") && text.contains("modulus"), "{text}");
+    let o = mca(&["man"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains(".TH mca"), "{text}");
+}
