@@ -358,3 +358,49 @@ fn quoted_fields_with_commas_keep_their_columns() {
     assert_eq!(a["params"], b["params"]);
     assert!((b["params"]["Cmax"].as_f64().unwrap() - 0.7213).abs() < 1e-6);
 }
+
+/// A row with more fields than the header is refused naming its line (not cut silently), a
+/// UTF-8 byte-order mark is not part of the first column's name, and a fit the data do not
+/// determine says so in its JSON and on stderr.
+#[test]
+fn ragged_rows_bom_and_undetermined_fits() {
+    let o = mca(&[
+        "fit",
+        write_csv("porosity,e_rel\n0,1\n0.1,0.8,7\n0.2,0.6\n")
+            .to_str()
+            .unwrap(),
+        "--model",
+        "exp",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("line 3") && err.contains("3 fields"), "{err}");
+
+    let o = mca(&[
+        "fit",
+        write_csv("\u{feff}porosity,e_rel\n0,1\n0.1,0.8\n0.2,0.6\n0.3,0.45\n")
+            .to_str()
+            .unwrap(),
+        "--model",
+        "exp",
+        "--x",
+        "porosity",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    // constant y: Cmax and m of Eq. 15 are not identified
+    let o = mca(&[
+        "fit",
+        write_csv("porosity,e_rel\n0,0.5\n0.1,0.5\n0.2,0.5\n0.3,0.5\n0.4,0.5\n")
+            .to_str()
+            .unwrap(),
+        "--model",
+        "power",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["identifiable"], false, "{v}");
+    assert!(!v["warnings"].as_array().unwrap().is_empty());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("warning: "));
+}
