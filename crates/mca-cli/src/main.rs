@@ -27,6 +27,9 @@ enum Command {
     /// The effective modulus and Poisson ratio of a scene from a quasi-static solve (no time
     /// integration, no strength): `mca run` with `run.solver = "static"`.
     Modulus(commands::run::ModulusArgs),
+    /// Many runs of a scene over a grid of scene keys: resumable, shardable (`--shard I/N`, Slurm
+    /// arrays), aggregated into one CSV and JSON.
+    Sweep(commands::sweep::SweepArgs),
     /// Build the sample of a scene and report porosity, counts and pore clusters.
     Sample(commands::sample::SampleArgs),
     /// Fit a porosity law or a user formula to tabulated data (Levenberg–Marquardt).
@@ -53,6 +56,7 @@ fn main() {
         Command::Run(args) => commands::run::execute(args),
         Command::Modulus(args) => commands::run::execute_modulus(args),
         Command::Sample(args) => commands::sample::execute(args),
+        Command::Sweep(args) => commands::sweep::execute(args),
         Command::Fit(args) => commands::fit::execute(args),
         Command::Completions { shell } => {
             let mut out = Vec::new();

@@ -5,3 +5,4 @@ pub mod fit;
 pub mod percolation;
 pub mod run;
 pub mod sample;
+pub mod sweep;

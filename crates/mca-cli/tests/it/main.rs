@@ -8,3 +8,4 @@ mod modulus_cli;
 mod robustness;
 mod run_cli;
 mod sample_cli;
+mod sweep_cli;
