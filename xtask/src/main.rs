@@ -15,6 +15,7 @@ mod plot;
 mod porosity_figure;
 mod rotation_study;
 mod savings;
+mod slurm_check;
 mod solver_check;
 mod surface_study;
 mod tail_study;
@@ -99,6 +100,9 @@ enum Task {
     /// What sets the modulus at high porosity: size convergence, load-free fragments,
     /// pore-free loading layers, the strain window of E (writes docs/reports/high-porosity.md).
     TailStudy(ReproArgs),
+    /// `mca sweep` on a real single-node Slurm cluster started here (Debian's slurmctld, slurmd,
+    /// munge; root): a 3-task array plus aggregate job against the unsharded sweep.
+    SlurmCheck,
     /// mca's explicit step beside LAMMPS (Debian's `lammps`) on the same fcc brick, alternated in
     /// one window, with the ratios (writes docs/reports/peer-bench.md).
     PeerBench {
@@ -173,6 +177,7 @@ fn main() -> Result<()> {
             threads,
         ),
         Task::PeerBench { repeats } => peer_bench::run(repeats),
+        Task::SlurmCheck => slurm_check::run_check(),
         Task::Tradeoff(a) => {
             let out = out_dir(&a, "tradeoff");
             tradeoff::run(&a.preset, &out, parallel(a.parallel))
