@@ -115,6 +115,8 @@ pub struct OutputSection {
     pub progress_every_steps: Option<u64>,
     /// 0 or absent: no VTK snapshots.
     pub vtk_every_steps: Option<u64>,
+    /// 0 or absent: no LAMMPS dump.
+    pub dump_every_steps: Option<u64>,
 }
 
 /// `[run]`: which solver answers the scene.
@@ -154,6 +156,7 @@ pub struct ResolvedRun {
     pub engine: EngineParams,
     pub loading: CompressionScene,
     pub vtk_every_steps: u64,
+    pub dump_every_steps: u64,
     pub solver: Solver,
     pub static_params: StaticParams,
 }
@@ -233,6 +236,10 @@ impl ResolvedRun {
             "vtk_every_steps".into(),
             toml::Value::Integer(r.vtk_every_steps as i64),
         );
+        output.insert(
+            "dump_every_steps".into(),
+            toml::Value::Integer(r.dump_every_steps as i64),
+        );
         let mut run = toml::Table::new();
         run.insert("solver".into(), r.solver.name().into());
         let mut scene = toml::Table::new();
@@ -299,6 +306,7 @@ impl ResolvedRun {
         // frames are written at exact step counts after each step: the progress interval (which
         // also samples the peak) stays the scene's, so asking for frames never changes a result
         let vtk_every_steps = o.vtk_every_steps.unwrap_or(0);
+        let dump_every_steps = o.dump_every_steps.unwrap_or(0);
         let solver = r.solver.unwrap_or_default();
         static_params.validate().map_err(crate::error::core_error)?;
         // the friction of broken pairs is physics the paper does not give: a scene in which
@@ -320,6 +328,7 @@ impl ResolvedRun {
             engine,
             loading,
             vtk_every_steps,
+            dump_every_steps,
             solver,
             static_params,
         })
@@ -785,7 +794,8 @@ mod tests {
                 "engine.surface_rule", "engine.friction", "engine.rotation_law",
                 "engine.rotation_stiffness_factor", "engine.threads", "fracture.criterion",
                 "fracture.alpha", "analysis.fit_window", "output.row_every_steps",
-                "output.progress_every_steps", "output.vtk_every_steps", "run.solver",
+                "output.progress_every_steps", "output.vtk_every_steps", "output.dump_every_steps",
+                "run.solver",
                 "static.strain", "static.tolerance", "static.max_iterations", "static.method",
                 "static.aggregate_d", "sample.porosty", "engine", "nosection.key", "sample.",
                 ".base", "sample.base.x",

@@ -350,6 +350,11 @@ impl<'s> CompressionRun<'s> {
                 break;
             }
             let n = sim.steps();
+            // before the stop checks, so that the observer sees the last step too
+            if observer.after_step(n, sim.state()) == Control::Stop {
+                stop = StopReason::Cancelled;
+                break;
+            }
             let strain = strain_of(&sim, &sample.top, top_z0, h);
             if first_break.is_nan() && sim.broken_pairs() > 0 {
                 first_break = strain;
@@ -412,10 +417,6 @@ impl<'s> CompressionRun<'s> {
                         break;
                     }
                 }
-            }
-            if observer.after_step(n, sim.state()) == Control::Stop {
-                stop = StopReason::Cancelled;
-                break;
             }
         }
         let peak_passed = matches!(stop, StopReason::StressDrop | StopReason::PastPeak)

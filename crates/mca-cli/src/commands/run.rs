@@ -26,6 +26,7 @@ use crate::error::input_error;
 use crate::job::{Job, QUASI_STATIC_KINETIC_RATIO};
 use crate::output::atomic::write_atomic;
 use crate::output::diagram;
+use crate::output::dump::LammpsDump;
 use crate::output::run_dir::{RunDir, VTK_DIR};
 use crate::output::snapshot::write_state_vtu;
 use crate::output::vtk::write_pvd;
@@ -52,6 +53,10 @@ pub struct RunArgs {
     /// output.vtk_every_steps); binary, compressed, indexed by run.pvd for ParaView.
     #[arg(long, value_name = "EVERY")]
     pub vtk: Option<u64>,
+    /// Write a LAMMPS text dump (dump.lammpstrj, for OVITO) at step 0, every EVERY steps and at
+    /// the end (overrides output.dump_every_steps).
+    #[arg(long, value_name = "EVERY")]
+    pub dump: Option<u64>,
 }
 
 /// The flags of `mca modulus`: those of `mca run` without `--vtk` (a static solve has no time
@@ -87,6 +92,7 @@ pub fn execute_modulus(args: ModulusArgs) -> Result<()> {
         json: args.json,
         threads: args.threads,
         vtk: None,
+        dump: None,
     };
     execute_with(args, true)
 }
@@ -101,14 +107,17 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
     if let Some(v) = args.vtk {
         scene.apply_sets(&[format!("output.vtk_every_steps={v}")])?;
     }
+    if let Some(v) = args.dump {
+        scene.apply_sets(&[format!("output.dump_every_steps={v}")])?;
+    }
     if force_static {
         scene.apply_sets(&["run.solver=static".to_string()])?;
     }
     let job = Job::prepare(scene)?;
     if job.resolved.solver == Solver::Static {
-        if job.resolved.vtk_every_steps > 0 {
+        if job.resolved.vtk_every_steps > 0 || job.resolved.dump_every_steps > 0 {
             return Err(input_error(
-                "output.vtk_every_steps / --vtk: the static solver has no time steps to snapshot; use run.solver = \"explicit\"",
+                "output.vtk_every_steps / --vtk and output.dump_every_steps / --dump: the static solver has no time steps to snapshot; use run.solver = \"explicit\"",
             ));
         }
         return execute_static(&args, &job);
@@ -274,6 +283,9 @@ struct RunObserver {
     cancel: Arc<AtomicBool>,
     vtk_every: u64,
     vtk_dir: PathBuf,
+    dump_every: u64,
+    dump: Option<LammpsDump>,
+    last_dump_step: Option<u64>,
     vtk_frames: Vec<(f64, String)>,
     reference_positions: Vec<[f64; 3]>,
     lines: Vec<[u32; 2]>,
@@ -285,6 +297,8 @@ struct RunObserver {
     io_error: Option<anyhow::Error>,
     out: PathBuf,
     n_automata: usize,
+    /// The last step seen (the final frame's step).
+    steps: u64,
     started: Instant,
     last_log: Instant,
     last_tick: Instant,
@@ -326,6 +340,15 @@ impl RunObserver {
             ProgressBar::hidden()
         };
         let log = RunLog::create(&out.join("log.txt"), !terminal)?;
+        let dump = if resolved.dump_every_steps > 0 {
+            let path = out.join("dump.lammpstrj");
+            Some(
+                LammpsDump::create(&path)
+                    .with_context(|| format!("creating {}", path.display()))?,
+            )
+        } else {
+            None
+        };
         let now = Instant::now();
         Ok(RunObserver {
             csv,
@@ -335,6 +358,9 @@ impl RunObserver {
             cancel,
             vtk_every: resolved.vtk_every_steps,
             vtk_dir: out.join(VTK_DIR),
+            dump_every: resolved.dump_every_steps,
+            dump,
+            last_dump_step: None,
             vtk_frames: Vec::new(),
             reference_positions: sample.positions.clone(),
             lines: (0..sample.pairs.len())
@@ -346,6 +372,7 @@ impl RunObserver {
             io_error: None,
             out: out.to_path_buf(),
             n_automata: sample.len(),
+            steps: 0,
             started: now,
             last_log: now,
             last_tick: now,
@@ -373,6 +400,22 @@ impl RunObserver {
         if self.vtk_every > 0 {
             self.snapshot(format!("frame_{:09}.vtu", 0), 0.0, state);
         }
+        self.dump_frame(0, state);
+    }
+
+    fn dump_frame(&mut self, step: u64, state: &State) {
+        let Some(dump) = self.dump.as_mut() else {
+            return;
+        };
+        if self.last_dump_step == Some(step) {
+            return;
+        }
+        if let Err(e) = dump.frame(step, state) {
+            let path = dump.path().display().to_string();
+            self.io_error
+                .get_or_insert(anyhow::Error::new(e).context(format!("writing {path}")));
+        }
+        self.last_dump_step = Some(step);
     }
 
     fn log_line(&mut self, step: u64) {
@@ -465,6 +508,10 @@ impl Observer for RunObserver {
             let time = self.last_row.map_or(self.last_time_s, |r| r.time_s);
             self.snapshot(format!("frame_{step:09}.vtu"), time, state);
         }
+        if self.dump_every > 0 && step.is_multiple_of(self.dump_every) {
+            self.dump_frame(step, state);
+        }
+        self.steps = step;
         let now = Instant::now();
         if now.duration_since(self.last_tick) >= BAR_EVERY {
             self.last_tick = now;
@@ -482,6 +529,8 @@ impl Observer for RunObserver {
     }
 
     fn finished(&mut self, state: &State) {
+        // the final state, unless the last step was a dump step already
+        self.dump_frame(self.steps, state);
         if self.vtk_every > 0 {
             // the final state always gets a frame, after the periodic ones
             let time = self.last_row.map_or(self.last_time_s, |r| r.time_s);

@@ -4,6 +4,7 @@
 
 pub mod atomic;
 pub mod diagram;
+pub mod dump;
 pub mod run_dir;
 pub mod snapshot;
 pub mod vtk;

@@ -29,6 +29,7 @@ pub const RUN_FILES: &[&str] = &[
     "scene.toml",
     "log.txt",
     "run.pvd",
+    "dump.lammpstrj",
 ];
 
 /// The subdirectory of VTK frames.

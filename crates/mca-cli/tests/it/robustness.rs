@@ -378,3 +378,60 @@ fn completions_and_man_page_are_generated() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains(".TH mca"), "{text}");
 }
+
+/// The LAMMPS dump reads back as the `dump custom` format OVITO opens: frames at step 0, every
+/// N steps and the final step, each with all automata, 1-based ids and the named columns.
+#[test]
+fn the_lammps_dump_reads_back_frame_by_frame() {
+    let out = temp_dir("dump");
+    let o = run_tiny(&out, &["--dump", "30"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    let n = s["n_automata"].as_u64().unwrap() as usize;
+    let steps = s["steps"].as_u64().unwrap();
+    let text = std::fs::read_to_string(out.join("dump.lammpstrj")).unwrap();
+    let mut lines = text.lines();
+    let mut frames = Vec::new();
+    while let Some(item) = lines.next() {
+        assert_eq!(item, "ITEM: TIMESTEP");
+        let step: u64 = lines.next().unwrap().parse().unwrap();
+        assert_eq!(lines.next().unwrap(), "ITEM: NUMBER OF ATOMS");
+        let count: usize = lines.next().unwrap().parse().unwrap();
+        assert_eq!(count, n);
+        assert_eq!(lines.next().unwrap(), "ITEM: BOX BOUNDS ss ss ss");
+        for _ in 0..3 {
+            let b: Vec<f64> = lines
+                .next()
+                .unwrap()
+                .split(' ')
+                .map(|v| v.parse().unwrap())
+                .collect();
+            assert!(b[0] < b[1]);
+        }
+        assert_eq!(
+            lines.next().unwrap(),
+            "ITEM: ATOMS id type x y z radius vx vy vz mean_stress_pa mises_stress_pa broken_pairs"
+        );
+        for id in 1..=count {
+            let row: Vec<&str> = lines.next().unwrap().split(' ').collect();
+            assert_eq!(row.len(), 12);
+            assert_eq!(row[0].parse::<usize>().unwrap(), id);
+            assert!(
+                row[2..11]
+                    .iter()
+                    .all(|v| v.parse::<f64>().unwrap().is_finite())
+            );
+        }
+        frames.push(step);
+    }
+    assert_eq!(frames[0], 0);
+    assert_eq!(*frames.last().unwrap(), steps);
+    for w in frames.windows(2) {
+        assert!(w[0] < w[1]);
+    }
+    assert!(
+        frames[1..frames.len() - 1].iter().all(|s| s % 30 == 0),
+        "{frames:?}"
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+}
