@@ -9,7 +9,7 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum CoreError {
     /// A parameter is outside its physical or numerical range.
-    #[error("{key} = {value} is out of range: {requirement}")]
+    #[error("{key} = {} is out of range: {requirement}", shown(*value))]
     OutOfRange {
         key: &'static str,
         value: f64,
@@ -148,6 +148,17 @@ impl CoreError {
             | CoreError::NotConverged { .. }
             | CoreError::Stalled { .. } => ErrorKind::Run,
         }
+    }
+}
+
+/// A number as a message shows it: plain in the everyday range, in exponent form outside it
+/// (1e308 is not three hundred digits).
+pub fn shown(value: f64) -> String {
+    let a = value.abs();
+    if value == 0.0 || (1e-4..1e9).contains(&a) || !value.is_finite() {
+        format!("{value}")
+    } else {
+        format!("{value:e}")
     }
 }
 

@@ -2,20 +2,37 @@
 
 use thiserror::Error;
 
+/// A number as a message shows it: plain in the everyday range, in exponent form outside it.
+fn shown(value: f64) -> String {
+    let a = value.abs();
+    if value == 0.0 || (1e-4..1e9).contains(&a) || !value.is_finite() {
+        format!("{value}")
+    } else {
+        format!("{value:e}")
+    }
+}
+
 /// Why a sample could not be built.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum LatticeError {
-    #[error("sample.base = {base} is out of range: must be a finite number >= 2 (units of d)")]
+    #[error(
+        "sample.base = {} is out of range: must be a finite number >= 2 (units of d)",
+        shown(*base)
+    )]
     BaseOutOfRange { base: f64 },
-    #[error("sample.height = {height} is out of range: must be a finite number >= 2 (units of d)")]
+    #[error(
+        "sample.height = {} is out of range: must be a finite number >= 2 (units of d)",
+        shown(*height)
+    )]
     HeightOutOfRange { height: f64 },
     #[error(
-        "sample.diameter_m = {diameter} is out of range: must be in [{min:e}, {max}] m",
+        "sample.diameter_m = {} is out of range: must be in [{min:e}, {max}] m",
+        shown(*diameter),
         min = crate::brick::MIN_DIAMETER_M,
         max = crate::brick::MAX_DIAMETER_M
     )]
     DiameterOutOfRange { diameter: f64 },
-    #[error("sample.porosity = {porosity} is out of range: must be in [0, 1)")]
+    #[error("sample.porosity = {} is out of range: must be in [0, 1)", shown(*porosity))]
     PorosityOutOfRange { porosity: f64 },
     #[error(
         "sample.pore_size = {pore_size} is out of range: must be in 1..=8 (1 = single automata)"

@@ -167,6 +167,7 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
     }
     if let Some(e) = &output_error {
         summary.complete = false;
+        summary.stop_reason = "output_error".into();
         summary.error = Some(format!(
             "{e:#}; diagram.csv holds the first {} rows completely",
             observer.rows

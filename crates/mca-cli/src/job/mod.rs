@@ -93,7 +93,7 @@ impl Job {
                  loading.velocity_m_s, engine.dt_s and engine.dt_factor, or set \
                  loading.max_steps to allow (or deliberately cut) a run this long",
                 run.scene().max_strain,
-                run.scene().velocity_m_s,
+                mca_core::error::shown(run.scene().velocity_m_s),
                 run.simulation().dt_s()
             )));
         }

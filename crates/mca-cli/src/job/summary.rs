@@ -22,7 +22,9 @@ pub struct RunSummary {
     /// "explicit" or "static".
     pub solver: String,
     /// Why the run stopped: `max_strain`, `stress_drop`, `past_peak`, `max_steps`,
-    /// `cancelled`, `non_finite`, or `converged` for a static solve.
+    /// `cancelled` (Ctrl-C, SIGTERM), `non_finite`, `output_error` (a file could not be written),
+    /// `converged` or `failed` for a static solve; `running` in the placeholder a run writes
+    /// when it starts.
     pub stop_reason: String,
     /// The error that ended a failed run.
     pub error: Option<String>,
