@@ -329,8 +329,8 @@ impl RunObserver {
             let bar = ProgressBar::new(steps_to_max_strain.clamp(1.0, u64::MAX as f64) as u64);
             bar.set_style(
                 ProgressStyle::with_template(
-                    "{spinner} [{elapsed_precise}] {bar:30} step {pos}/{len} (to max strain; a \
-                     strength run stops earlier)  {msg}",
+                    "{spinner} [{elapsed_precise}] {bar:30} step {pos}/{len}, ETA {eta} to max \
+                     strain (a strength run stops earlier, past its peak)  {msg}",
                 )
                 .expect("static template"),
             );
