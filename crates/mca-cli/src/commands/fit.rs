@@ -386,15 +386,15 @@ fn read_table(path: &Path, args: &FitArgs, range: Option<(f64, f64)>) -> anyhow:
         .map_err(|e| input_error(format!("cannot read {shown}: {e}")))?;
     let rows = table_rows(&text, &shown)?;
     // a row with more or fewer fields than the header is an error, not silently cut or padded
-    if let Some((_, header)) = rows.first() {
-        if let Some((line, row)) = rows.iter().find(|(_, r)| r.len() != header.len()) {
-            return Err(input_error(format!(
-                "{shown}, line {line}: {} fields where the header has {} ({})",
-                row.len(),
-                header.len(),
-                header.join(", ")
-            )));
-        }
+    if let Some((_, header)) = rows.first()
+        && let Some((line, row)) = rows.iter().find(|(_, r)| r.len() != header.len())
+    {
+        return Err(input_error(format!(
+            "{shown}, line {line}: {} fields where the header has {} ({})",
+            row.len(),
+            header.len(),
+            header.join(", ")
+        )));
     }
     let mut rows = rows.into_iter();
     let Some((_, header)) = rows.next() else {
