@@ -16,8 +16,8 @@ use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
 use mca_core::{
-    CompressionScene, EngineParams, Fracture, Material, Predictor, RotationLawKind, StaticParams,
-    SurfaceRule,
+    CompressionScene, EngineParams, Fracture, InteractionModel, Material, Numerics, Predictor,
+    RotationLawKind, StaticParams, SurfaceRule,
 };
 use mca_lattice::{BrickSpec, Packing, PoreSpec};
 
@@ -83,9 +83,11 @@ pub struct LoadingSection {
     pub max_steps: Option<u64>,
 }
 
-/// `[engine]`: the integrator's numerics (time step, predictor, threads) and the model choices
-/// of the interaction (surface rule, friction, rotation law). Absent keys take
-/// [`EngineParams::default`], except `friction`, which a scene whose pairs can break must state.
+/// `[engine]`: the integrator's numerics (time step, predictor, threads: [`Numerics`]) and the
+/// model choices of the interaction (surface rule, friction, rotation law: [`InteractionModel`],
+/// whose fracture criterion is read from `[fracture]`). One table for both, so scenes keep
+/// their keys. Absent keys take [`EngineParams::default`], except `friction`, which a scene
+/// whose pairs can break must state.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct EngineSection {
@@ -171,7 +173,7 @@ impl ResolvedRun {
         let brick = r.sample.brick();
         let pores = r.sample.pores();
         let l = &r.loading;
-        let e = &r.engine;
+        let (n, m) = (&r.engine.numerics, &r.engine.model);
         let ramp = l
             .ramp_time_s
             .unwrap_or_else(|| mca_core::default_ramp_time_s(&r.material, brick.loaded_length_m()));
@@ -202,19 +204,19 @@ impl ResolvedRun {
         );
         loading.insert("max_steps".into(), toml::Value::Integer(l.max_steps as i64));
         let mut engine = toml::Table::new();
-        engine.insert("dt_factor".into(), e.dt_factor.into());
-        if let Some(dt) = e.dt_s {
+        engine.insert("dt_factor".into(), n.dt_factor.into());
+        if let Some(dt) = n.dt_s {
             engine.insert("dt_s".into(), dt.into());
         }
-        engine.insert("predictor".into(), e.predictor.name().into());
-        engine.insert("surface_rule".into(), e.surface_rule.name().into());
-        engine.insert("friction".into(), e.friction.into());
-        engine.insert("rotation_law".into(), e.rotation_law.name().into());
+        engine.insert("predictor".into(), n.predictor.name().into());
+        engine.insert("surface_rule".into(), m.surface_rule.name().into());
+        engine.insert("friction".into(), m.friction.into());
+        engine.insert("rotation_law".into(), m.rotation_law.name().into());
         engine.insert(
             "rotation_stiffness_factor".into(),
-            e.rotation_stiffness_factor.into(),
+            m.rotation_stiffness_factor.into(),
         );
-        engine.insert("threads".into(), toml::Value::Integer(e.threads as i64));
+        engine.insert("threads".into(), toml::Value::Integer(n.threads as i64));
         let mut analysis = toml::Table::new();
         analysis.insert(
             "fit_window".into(),
@@ -241,7 +243,7 @@ impl ResolvedRun {
         scene.insert("material".into(), table(&r.material));
         scene.insert("loading".into(), loading.into());
         scene.insert("engine".into(), engine.into());
-        scene.insert("fracture".into(), table(&e.fracture));
+        scene.insert("fracture".into(), table(&m.fracture));
         scene.insert("analysis".into(), analysis.into());
         scene.insert("output".into(), output.into());
         scene.insert("static".into(), table(&r.static_params));
@@ -268,22 +270,24 @@ impl ResolvedRun {
         let o: OutputSection = scene.section("output")?;
         let r: RunSection = scene.section("run")?;
 
-        let mut engine = EngineParams::default();
-        or_default(e.dt_factor, &mut engine.dt_factor);
-        engine.dt_s = e.dt_s;
-        or_default(e.predictor, &mut engine.predictor);
-        or_default(e.surface_rule, &mut engine.surface_rule);
-        or_default(e.friction, &mut engine.friction);
-        or_default(e.rotation_law, &mut engine.rotation_law);
-        or_default(
-            e.rotation_stiffness_factor,
-            &mut engine.rotation_stiffness_factor,
-        );
-        engine.threads = match e.threads {
+        let mut numerics = Numerics::default();
+        or_default(e.dt_factor, &mut numerics.dt_factor);
+        numerics.dt_s = e.dt_s;
+        or_default(e.predictor, &mut numerics.predictor);
+        numerics.threads = match e.threads {
             None | Some(0) => std::thread::available_parallelism().map_or(1, |n| n.get()),
             Some(t) => t,
         };
-        engine.fracture = scene.fracture()?;
+        let mut model = InteractionModel::default();
+        or_default(e.surface_rule, &mut model.surface_rule);
+        or_default(e.friction, &mut model.friction);
+        or_default(e.rotation_law, &mut model.rotation_law);
+        or_default(
+            e.rotation_stiffness_factor,
+            &mut model.rotation_stiffness_factor,
+        );
+        model.fracture = scene.fracture()?;
+        let engine = EngineParams { numerics, model };
         let mut loading = CompressionScene::default();
         or_default(l.velocity_m_s, &mut loading.velocity_m_s);
         if l.ramp_time_s.is_some() {
@@ -305,7 +309,7 @@ impl ResolvedRun {
         // pairs can break must state it (no silent physical default)
         let pairs_can_break = solver == Solver::Explicit
             && material.strength_pa.is_finite()
-            && !matches!(engine.fracture, Fracture::None);
+            && !matches!(engine.model.fracture, Fracture::None);
         if pairs_can_break && e.friction.is_none() {
             return Err(input_error(
                 "engine.friction is required when pairs can break (material.strength_pa finite, \

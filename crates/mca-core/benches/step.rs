@@ -8,7 +8,7 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use mca_core::boundary::UniaxialCompression;
-use mca_core::{EngineParams, Material, Simulation};
+use mca_core::{EngineParams, Material, Numerics, Simulation};
 use mca_lattice::{BrickSpec, Packing, Sample};
 
 fn loaded(base: f64, height: f64, threads: usize) -> (Simulation, usize) {
@@ -24,7 +24,10 @@ fn loaded(base: f64, height: f64, threads: usize) -> (Simulation, usize) {
         &sample,
         &material,
         &EngineParams {
-            threads,
+            numerics: Numerics {
+                threads,
+                ..Numerics::default()
+            },
             ..EngineParams::default()
         },
     )

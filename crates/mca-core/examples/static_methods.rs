@@ -18,7 +18,8 @@
 use std::time::Instant;
 
 use mca_core::{
-    EngineParams, Material, StaticMethod, StaticOperator, StaticParams, SurfaceRule, solve_modulus,
+    EngineParams, InteractionModel, Material, Numerics, StaticMethod, StaticOperator, StaticParams,
+    SurfaceRule, solve_modulus,
 };
 use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
 
@@ -90,20 +91,30 @@ fn main() {
         let sample = Sample::build(brick, pores).expect("sample");
         if args.iter().any(|a| a == "--profile-apply") {
             let engine = EngineParams {
-                threads,
-                surface_rule: rule,
-                ..EngineParams::default()
+                numerics: Numerics {
+                    threads,
+                    ..Numerics::default()
+                },
+                model: InteractionModel {
+                    surface_rule: rule,
+                    ..InteractionModel::default()
+                },
             };
             profile_apply(&sample, &material, &engine);
         }
         if args.iter().any(|a| a == "--explicit") {
             // the explicit elastic modulus run of `cargo xtask solver-check`: 0.5 m/s to 0.4 %
             let engine = EngineParams {
-                threads,
-                surface_rule: rule,
-                predictor,
-                fracture: mca_core::Fracture::None,
-                ..EngineParams::default()
+                numerics: Numerics {
+                    threads,
+                    predictor,
+                    ..Numerics::default()
+                },
+                model: InteractionModel {
+                    surface_rule: rule,
+                    fracture: mca_core::Fracture::None,
+                    ..InteractionModel::default()
+                },
             };
             let scene = mca_core::CompressionScene {
                 max_strain: 0.004,
@@ -133,10 +144,15 @@ fn main() {
         }
         if with_direct {
             let engine = EngineParams {
-                threads,
-                surface_rule: rule,
-                predictor,
-                ..EngineParams::default()
+                numerics: Numerics {
+                    threads,
+                    predictor,
+                    ..Numerics::default()
+                },
+                model: InteractionModel {
+                    surface_rule: rule,
+                    ..InteractionModel::default()
+                },
             };
             direct(&sample, &material, &engine, base);
         }
@@ -154,10 +170,15 @@ fn main() {
             .collect();
         for &(method, aggregate_d, tolerance) in &runs {
             let engine = EngineParams {
-                threads,
-                surface_rule: rule,
-                predictor,
-                ..EngineParams::default()
+                numerics: Numerics {
+                    threads,
+                    predictor,
+                    ..Numerics::default()
+                },
+                model: InteractionModel {
+                    surface_rule: rule,
+                    ..InteractionModel::default()
+                },
             };
             let params = StaticParams {
                 tolerance,
@@ -353,7 +374,7 @@ fn direct(sample: &Sample, material: &Material, engine: &EngineParams, base: f64
 /// Times operator applications on a smooth field: with the coupling, and with D = 0 (ν = 0).
 fn profile_apply(sample: &Sample, material: &Material, engine: &EngineParams) {
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(engine.threads)
+        .num_threads(engine.numerics.threads)
         .build()
         .expect("pool");
     for m in [

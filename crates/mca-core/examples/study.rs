@@ -7,8 +7,8 @@
 
 use clap::{Parser, Subcommand};
 use mca_core::{
-    CompressionScene, EngineParams, Material, Predictor, Recorder, RotationLawKind, Simulation,
-    SurfaceRule, run_compression,
+    CompressionScene, EngineParams, InteractionModel, Material, Numerics, Predictor, Recorder,
+    RotationLawKind, Simulation, SurfaceRule, run_compression,
 };
 use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
 use rand::{Rng, SeedableRng};
@@ -146,11 +146,16 @@ fn main() {
             strength_pa: f64::INFINITY,
         };
         let p = EngineParams {
-            surface_rule: rule,
-            dt_factor: dtf,
-            predictor: pred,
-            rotation_law,
-            ..EngineParams::default()
+            numerics: Numerics {
+                dt_factor: dtf,
+                predictor: pred,
+                ..Numerics::default()
+            },
+            model: InteractionModel {
+                surface_rule: rule,
+                rotation_law,
+                ..InteractionModel::default()
+            },
         };
         let mut sim = Simulation::new(&sample, &m, &p).unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
@@ -230,12 +235,17 @@ fn main() {
     .unwrap();
     let m = Material::zro2(sigc);
     let p = EngineParams {
-        surface_rule: rule,
-        dt_factor: dtf,
-        predictor: pred,
-        threads,
-        rotation_stiffness_factor: rot,
-        ..EngineParams::default()
+        numerics: Numerics {
+            dt_factor: dtf,
+            predictor: pred,
+            threads,
+            ..Numerics::default()
+        },
+        model: InteractionModel {
+            surface_rule: rule,
+            rotation_stiffness_factor: rot,
+            ..InteractionModel::default()
+        },
     };
     let scene = CompressionScene {
         velocity_m_s: v,

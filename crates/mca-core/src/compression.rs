@@ -488,9 +488,9 @@ impl<'s> CompressionRun<'s> {
             automaton_steps_per_s: n as f64 * sim.steps() as f64 / wall.max(1e-9),
             threads: sim.threads(),
             seed: sample.pores.seed,
-            surface_rule: engine.surface_rule.name(),
-            rotation_law: engine.rotation_law.name(),
-            predictor: engine.predictor.name(),
+            surface_rule: engine.model.surface_rule.name(),
+            rotation_law: engine.model.rotation_law.name(),
+            predictor: engine.numerics.predictor.name(),
             memory_bytes_per_automaton: sim.memory_bytes() as f64 / n as f64,
         };
         let complete = matches!(

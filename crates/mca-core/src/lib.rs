@@ -16,13 +16,14 @@
 //! interaction, without time integration).
 //!
 //! ```
-//! use mca_core::{CompressionScene, EngineParams, Material, Recorder, run_compression};
+//! use mca_core::{CompressionScene, EngineParams, Material, Numerics, Recorder, run_compression};
 //! use mca_lattice::{BrickSpec, Packing, PoreSpec, Sample};
 //!
 //! let brick = BrickSpec { packing: Packing::Fcc, diameter_m: 1e-6, base: 4.0, height: 6.0 };
 //! let sample = Sample::build(brick, PoreSpec { porosity: 0.0, ..PoreSpec::default() }).unwrap();
 //! let material = Material::zro2(f64::INFINITY); // E = 80 GPa, ν = 0.3, no fracture
-//! let engine = EngineParams { threads: 1, ..EngineParams::default() };
+//! let numerics = Numerics { threads: 1, ..Numerics::default() };
+//! let engine = EngineParams { numerics, ..EngineParams::default() };
 //! let scene = CompressionScene { max_strain: 2e-3, velocity_m_s: 1.0, ..CompressionScene::default() };
 //! let mut rows = Recorder::default();
 //! let report = run_compression(&sample, &material, &engine, &scene, &mut rows).unwrap();
@@ -84,7 +85,7 @@ pub use law::RotationLawKind;
 pub use material::Material;
 pub use observe::{Control, DiagramRow, NoObserver, Observer, Progress, Recorder};
 pub use quasistatic::{StaticMethod, StaticOperator, StaticParams, StaticReport, solve_modulus};
-pub use simulation::{Energy, EngineParams, Simulation};
+pub use simulation::{Energy, EngineParams, InteractionModel, Numerics, Simulation};
 pub use state::{PairState, State};
 pub use step::{Predictor, StageTimers};
 pub use surface::SurfaceRule;

@@ -1,7 +1,7 @@
 //! A simulation: the state, the resolved constants, the thread pool and the boundary condition,
 //! stepped through [`Simulation::step`].
 //!
-//! Owns: validation of the engine knobs (once, at construction: the step itself never fails
+//! Owns: validation of the engine parameters (once, at construction: the step itself never fails
 //! except through the non-finite chokepoint), the explicit parallelism (a rayon pool of
 //! `threads` workers, faer-style: no global pool), the step workspace (allocated here once, so
 //! the step allocates nothing), the energy account and the step counter.
@@ -20,9 +20,12 @@ use crate::surface::SurfaceRule;
 use crate::timestep;
 use crate::workspace::StepWorkspace;
 
-/// Numerical knobs of the engine. Every field has a documented default ([`EngineParams::default`]).
+/// The numerical settings of the explicit integrator: how the equations are stepped, not what
+/// they say. Within their accepted ranges the time step and the predictor change a result only
+/// by the integration error, and `threads` not at all. Every field has a documented default
+/// ([`Numerics::default`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EngineParams {
+pub struct Numerics {
     /// dt = dt_factor · R / c_p. Default [`timestep::DEFAULT_DT_FACTOR`] (0.5); dt may not exceed
     /// [`timestep::stable_limit`] (0.6 R/c_s with the harmonic-mean rotation law, lowered by
     /// a stiffer law: 0.74 R/c_p at ν = 0.3 with the default Eq. 14 law).
@@ -31,13 +34,53 @@ pub struct EngineParams {
     pub dt_s: Option<f64>,
     /// Mean-stress predictor. Default [`Predictor::TwoPass`].
     pub predictor: Predictor,
+    /// Worker threads of the simulation's own rayon pool (≥ 1). Default 1. Results are
+    /// bit-identical for every value.
+    pub threads: usize,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Numerics {
+            dt_factor: timestep::DEFAULT_DT_FACTOR,
+            dt_s: None,
+            predictor: Predictor::TwoPass,
+            threads: 1,
+        }
+    }
+}
+
+impl Numerics {
+    /// Checks what can be checked without the material. The time step is checked when it is
+    /// resolved ([`timestep::resolve`], in [`Simulation::new`]): its limit depends on the
+    /// material's wave speeds and on the rotation law.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        check(
+            "engine.threads",
+            self.threads as f64,
+            self.threads >= 1 && self.threads <= 1024,
+            "must be in 1..=1024",
+        )
+    }
+}
+
+/// The physical model of the pair interaction beyond the material constants: the free-surface
+/// rule, what a broken pair still transmits, the relative-rotation law and the fracture
+/// criterion, several of them choices the paper leaves open. Changing any of them changes the
+/// physics, so a scene records every one. Every field has a documented default
+/// ([`InteractionModel::default`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InteractionModel {
     /// Free-surface rule. Default [`SurfaceRule::FaceArea`].
     pub surface_rule: SurfaceRule,
     /// Coulomb friction coefficient μ_f of broken pairs in contact (≥ 0; +inf: no cap, broken
-    /// pairs keep their full shear and moment in compression). Default 0: the paper describes
-    /// an unlinked pair only by what it no longer resists and gives no friction, so it resists
-    /// overlap only (docs/model.md "Broken pairs"; the reference code's examples use 0.3).
-    /// Scenes in which pairs can break must state it.
+    /// pairs keep their full shear and moment in compression). Default 0, a model choice rather
+    /// than a measured value: the paper describes an unlinked pair only by what it no longer
+    /// resists and gives no friction, so the default adds nothing to that description and the
+    /// pair resists overlap only (docs/model.md "Broken pairs" gives the reasoning and the
+    /// study behind it; the reference code's examples use 0.3). Because the value is a choice,
+    /// the CLI does not fall back on it silently: a scene in which pairs can break must state
+    /// `engine.friction`.
     pub friction: f64,
     /// The relative-rotation law (its specific stiffness k_ij). Default
     /// [`RotationLawKind::PaperEq14`], k = G_i + G_j.
@@ -47,28 +90,22 @@ pub struct EngineParams {
     pub rotation_stiffness_factor: f64,
     /// Fracture criterion. Default Mises (S0).
     pub fracture: Fracture,
-    /// Worker threads of the simulation's own rayon pool (≥ 1). Default 1. Results are
-    /// bit-identical for every value.
-    pub threads: usize,
 }
 
-impl Default for EngineParams {
+impl Default for InteractionModel {
     fn default() -> Self {
-        EngineParams {
-            dt_factor: timestep::DEFAULT_DT_FACTOR,
-            dt_s: None,
-            predictor: Predictor::TwoPass,
+        InteractionModel {
             surface_rule: SurfaceRule::FaceArea,
             friction: 0.0,
             rotation_law: RotationLawKind::PaperEq14,
             rotation_stiffness_factor: 1.0,
             fracture: Fracture::default(),
-            threads: 1,
         }
     }
 }
 
-impl EngineParams {
+impl InteractionModel {
+    /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<(), CoreError> {
         // +inf is allowed: broken pairs keep their full shear and moment in compression
         if self.friction != f64::INFINITY {
@@ -85,13 +122,26 @@ impl EngineParams {
             self.rotation_stiffness_factor >= 0.0,
             "must be >= 0",
         )?;
-        check(
-            "engine.threads",
-            self.threads as f64,
-            self.threads >= 1 && self.threads <= 1024,
-            "must be in 1..=1024",
-        )?;
         self.fracture.validate()
+    }
+}
+
+/// Everything the engine needs besides the sample and the material: how it integrates
+/// ([`Numerics`]) and what it integrates ([`InteractionModel`]). Kept as one value so that the
+/// constructors take one argument; the default is both parts' defaults.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EngineParams {
+    /// How the equations are stepped.
+    pub numerics: Numerics,
+    /// What the equations say about a pair, beyond the material.
+    pub model: InteractionModel,
+}
+
+impl EngineParams {
+    /// Validates both parts (the model, then the numerics).
+    pub fn validate(&self) -> Result<(), CoreError> {
+        self.model.validate()?;
+        self.numerics.validate()
     }
 }
 
@@ -204,34 +254,34 @@ impl Simulation {
     ) -> Result<Simulation, CoreError> {
         material.validate()?;
         params.validate()?;
-        check_explicit_material(material, params.predictor)?;
+        check_explicit_material(material, params.numerics.predictor)?;
         let rotation = RotationLaw::of(
             material,
-            params.rotation_law,
-            params.rotation_stiffness_factor,
+            params.model.rotation_law,
+            params.model.rotation_stiffness_factor,
         );
         let dt = timestep::resolve(
             material,
             sample.brick.diameter_m,
             rotation.stiffness(),
-            params.dt_factor,
-            params.dt_s,
+            params.numerics.dt_factor,
+            params.numerics.dt_s,
         )?;
-        let state = State::new(sample, material, params.surface_rule)?;
+        let state = State::new(sample, material, params.model.surface_rule)?;
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(params.threads)
+            .num_threads(params.numerics.threads)
             .build()
             .map_err(|e| CoreError::ThreadPool {
-                threads: params.threads,
+                threads: params.numerics.threads,
                 reason: e.to_string(),
             })?;
         let constants = StepConstants::new(
             material,
             state.radius,
             dt,
-            params.friction,
-            params.predictor,
-            params.fracture,
+            params.model.friction,
+            params.numerics.predictor,
+            params.model.fracture,
         );
         let constants = StepConstants {
             rotation,
@@ -385,7 +435,7 @@ impl Simulation {
     }
 
     pub fn threads(&self) -> usize {
-        self.params.threads
+        self.params.numerics.threads
     }
 
     /// Σ F_z of the internal forces on the automata of `members` (a reaction force), N.

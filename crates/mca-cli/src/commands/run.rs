@@ -141,7 +141,7 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
         job.scene.source,
         job.sample.len(),
         job.sample.pairs.len(),
-        job.resolved.engine.threads,
+        job.resolved.engine.numerics.threads,
         run.simulation().dt_s(),
         run.steps_to_max_strain(),
         job.resolved.loading.max_strain

@@ -137,8 +137,9 @@ impl Job {
     pub fn explicit_summary(&self, report: &RunReport, diagram_rows: usize) -> RunSummary {
         let s = &report.summary;
         let e0 = self.resolved.material.young_modulus_pa;
+        let model = &self.resolved.engine.model;
         let strength_run = self.resolved.material.strength_pa.is_finite()
-            && !matches!(self.resolved.engine.fracture, mca_core::Fracture::None);
+            && !matches!(model.fracture, mca_core::Fracture::None);
         RunSummary {
             complete: report.complete,
             solver: Solver::Explicit.name().to_string(),
@@ -180,7 +181,7 @@ impl Job {
                 velocity_m_s: s.velocity_m_s,
                 ramp_time_s: s.ramp_time_s,
                 automaton_steps_per_s: s.automaton_steps_per_s,
-                friction: self.resolved.engine.friction,
+                friction: model.friction,
                 predictor: s.predictor.to_string(),
                 memory_bytes_per_automaton: s.memory_bytes_per_automaton,
                 diagram_rows,
@@ -203,6 +204,7 @@ impl Job {
     pub fn static_summary(&self, report: &Result<StaticReport, CoreError>) -> RunSummary {
         let p = &self.resolved.static_params;
         let e0 = self.resolved.material.young_modulus_pa;
+        let model = &self.resolved.engine.model;
         let (r, error) = match report {
             Ok(r) => (Some(r), None),
             Err(e) => (None, Some(e.to_string())),
@@ -225,10 +227,10 @@ impl Job {
             threads: r.map_or(0, |r| r.threads),
             seed: r.map_or(self.sample.pores.seed, |r| r.seed),
             surface_rule: r
-                .map_or(self.resolved.engine.surface_rule.name(), |r| r.surface_rule)
+                .map_or(model.surface_rule.name(), |r| r.surface_rule)
                 .to_string(),
             rotation_law: r
-                .map_or(self.resolved.engine.rotation_law.name(), |r| r.rotation_law)
+                .map_or(model.rotation_law.name(), |r| r.rotation_law)
                 .to_string(),
             static_solve: r.map(|r| StaticFigures {
                 applied_strain: p.strain,
@@ -268,8 +270,8 @@ impl Job {
             wall_s: f64::NAN,
             threads: 0,
             seed: self.sample.pores.seed,
-            surface_rule: self.resolved.engine.surface_rule.name().to_string(),
-            rotation_law: self.resolved.engine.rotation_law.name().to_string(),
+            surface_rule: self.resolved.engine.model.surface_rule.name().to_string(),
+            rotation_law: self.resolved.engine.model.rotation_law.name().to_string(),
             explicit: None,
             static_solve: None,
             sample: SampleSummary::of(&self.sample),

@@ -89,7 +89,7 @@
 //!
 //! Determinism: every sum per automaton runs over its own pair list in ascending order and the
 //! dot products are summed over fixed chunks in a fixed order, so results are bit-identical for
-//! any `EngineParams::threads`.
+//! any `Numerics::threads`.
 
 mod blas;
 mod cg;
@@ -265,10 +265,10 @@ pub fn solve_modulus(
         });
     }
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(engine.threads)
+        .num_threads(engine.numerics.threads)
         .build()
         .map_err(|e| CoreError::ThreadPool {
-            threads: engine.threads,
+            threads: engine.numerics.threads,
             reason: e.to_string(),
         })?;
     pool.install(|| solve_in_pool(sample, material, engine, params))
@@ -329,8 +329,8 @@ fn solve_in_pool(
         seed: sample.pores.seed,
         stress_area_m2: area,
         loaded_length_m: h,
-        surface_rule: engine.surface_rule.name(),
-        rotation_law: engine.rotation_law.name(),
-        threads: engine.threads,
+        surface_rule: engine.model.surface_rule.name(),
+        rotation_law: engine.model.rotation_law.name(),
+        threads: engine.numerics.threads,
     })
 }

@@ -75,7 +75,7 @@ impl StaticOperator {
     ) -> Result<StaticOperator, CoreError> {
         material.validate()?;
         engine.validate()?;
-        let state = State::new(sample, material, engine.surface_rule)?;
+        let state = State::new(sample, material, engine.model.surface_rule)?;
         Ok(StaticOperator::from_state(&state, material, engine))
     }
 
@@ -129,8 +129,8 @@ impl StaticOperator {
             two_g: shear::linear_stiffness(material),
             rotation_stiffness: RotationLaw::of(
                 material,
-                engine.rotation_law,
-                engine.rotation_stiffness_factor,
+                engine.model.rotation_law,
+                engine.model.rotation_stiffness_factor,
             )
             .stiffness(),
             half_d: normal_k.half_d,

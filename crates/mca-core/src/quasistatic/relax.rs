@@ -13,7 +13,7 @@ use crate::boundary::uniaxial::{BOTTOM, TOP};
 use crate::boundary::{BoundaryCondition, Prescribed};
 use crate::error::CoreError;
 use crate::material::Material;
-use crate::simulation::{EngineParams, Simulation};
+use crate::simulation::{EngineParams, InteractionModel, Simulation};
 
 /// The top layer moves down by `delta` over `duration` with v(t) = (δ/T)(1 − cos 2πt/T) (smooth
 /// at both ends), then stays; the bottom layer is fixed in z. With T a whole number of steps the
@@ -59,7 +59,10 @@ pub(super) fn solve_dynamic_relaxation(
     mask(fixed, &mut y);
     let bnorm = pdot(&y, &y).sqrt();
     let elastic = EngineParams {
-        fracture: crate::fracture::Fracture::None,
+        model: InteractionModel {
+            fracture: crate::fracture::Fracture::None,
+            ..engine.model
+        },
         ..*engine
     };
     let mut sim = Simulation::new(sample, material, &elastic)?;

@@ -2,8 +2,8 @@
 
 use mca_core::compression::CompressionRun;
 use mca_core::{
-    CompressionScene, CoreError, EngineParams, Material, NoObserver, Recorder, StopReason,
-    run_compression,
+    CompressionScene, CoreError, EngineParams, Material, NoObserver, Numerics, Recorder,
+    StopReason, run_compression,
 };
 
 use crate::helpers::fcc;
@@ -31,7 +31,10 @@ fn bad_values_are_typed_errors_naming_the_key() {
         &sample,
         &Material::zro2(2e9),
         &EngineParams {
-            dt_factor: 3.0,
+            numerics: Numerics {
+                dt_factor: 3.0,
+                ..Numerics::default()
+            },
             ..EngineParams::default()
         },
         &CompressionScene::default(),
@@ -58,7 +61,10 @@ fn bad_values_are_typed_errors_naming_the_key() {
         &sample,
         &Material::zro2(2e9),
         &EngineParams {
-            threads: 0,
+            numerics: Numerics {
+                threads: 0,
+                ..Numerics::default()
+            },
             ..EngineParams::default()
         },
         &CompressionScene::default(),

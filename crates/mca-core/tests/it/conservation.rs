@@ -1,6 +1,9 @@
 //! Conservation: momentum to round-off, and energy of undamped free vibration.
 
-use mca_core::{EngineParams, Predictor, RotationLawKind, Simulation, State, SurfaceRule};
+use mca_core::{
+    EngineParams, InteractionModel, Numerics, Predictor, RotationLawKind, Simulation, State,
+    SurfaceRule,
+};
 
 use crate::helpers::{fcc, norm, randomise, zro2_elastic};
 
@@ -132,8 +135,11 @@ fn free_vibration_keeps_energy_for_every_surface_rule() {
     let sample = fcc(5.0, 7.0, 0.2, 4);
     for rule in [SurfaceRule::Plain, SurfaceRule::Divisor] {
         let params = EngineParams {
-            surface_rule: rule,
-            rotation_law: RotationLawKind::HarmonicMean,
+            model: InteractionModel {
+                surface_rule: rule,
+                rotation_law: RotationLawKind::HarmonicMean,
+                ..InteractionModel::default()
+            },
             ..EngineParams::default()
         };
         let rec = free_vibration(&sample, &params, 20_000).unwrap();
@@ -143,7 +149,10 @@ fn free_vibration_keeps_energy_for_every_surface_rule() {
     }
     for rule in [SurfaceRule::Plain, SurfaceRule::Divisor] {
         let params = EngineParams {
-            surface_rule: rule,
+            model: InteractionModel {
+                surface_rule: rule,
+                ..InteractionModel::default()
+            },
             ..EngineParams::default()
         };
         let short = free_vibration(&sample, &params, 20_000).unwrap();
@@ -164,7 +173,10 @@ fn free_vibration_keeps_energy_for_every_surface_rule() {
 fn lagged_predictor_pumps_energy_into_free_vibration() {
     let sample = fcc(4.0, 6.0, 0.0, 1);
     let params = EngineParams {
-        predictor: Predictor::Lagged,
+        numerics: Numerics {
+            predictor: Predictor::Lagged,
+            ..Numerics::default()
+        },
         ..EngineParams::default()
     };
     match free_vibration(&sample, &params, 20_000) {

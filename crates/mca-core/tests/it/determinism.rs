@@ -1,6 +1,6 @@
 //! Bit-identical results for 1 and 2 threads (the gather sums in a fixed order).
 
-use mca_core::{CompressionScene, EngineParams, Material, Recorder, run_compression};
+use mca_core::{CompressionScene, EngineParams, Material, Numerics, Recorder, run_compression};
 
 use crate::helpers::fcc;
 
@@ -25,7 +25,10 @@ fn one_and_two_threads_are_bit_identical() {
             &sample,
             &material,
             &EngineParams {
-                threads,
+                numerics: Numerics {
+                    threads,
+                    ..Numerics::default()
+                },
                 ..EngineParams::default()
             },
             &scene,

@@ -1,6 +1,6 @@
 //! Dense elasticity and objectivity.
 
-use mca_core::{EngineParams, Simulation, State, SurfaceRule};
+use mca_core::{EngineParams, InteractionModel, Simulation, State, SurfaceRule};
 
 use crate::helpers::{fcc, zro2_elastic};
 
@@ -46,7 +46,10 @@ fn homogeneous_strain_gives_isotropic_hooke() {
             &sample,
             &m,
             &EngineParams {
-                surface_rule: rule,
+                model: InteractionModel {
+                    surface_rule: rule,
+                    ..InteractionModel::default()
+                },
                 ..EngineParams::default()
             },
         )

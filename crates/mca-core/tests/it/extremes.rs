@@ -10,8 +10,8 @@
 //! Every test runs in seconds in the test profile.
 
 use mca_core::{
-    CompressionScene, CoreError, EngineParams, Material, NoObserver, Predictor, RotationLawKind,
-    RunReport, StaticParams, StopReason, run_compression, solve_modulus, timestep,
+    CompressionScene, CoreError, EngineParams, Material, NoObserver, Numerics, Predictor,
+    RotationLawKind, RunReport, StaticParams, StopReason, run_compression, solve_modulus, timestep,
 };
 use mca_lattice::{BrickSpec, LatticeError, Packing, PoreSpec, Sample};
 
@@ -44,8 +44,11 @@ fn material(nu: f64) -> Material {
 
 fn engine(predictor: Predictor) -> EngineParams {
     EngineParams {
-        predictor,
-        threads: 1,
+        numerics: Numerics {
+            predictor,
+            threads: 1,
+            ..Numerics::default()
+        },
         ..EngineParams::default()
     }
 }
@@ -116,10 +119,8 @@ fn negative_poisson_ratios_are_right_down_to_the_two_pass_limit() {
     let sample = solid5();
     for nu in [-0.2, -0.5] {
         let m = material(nu);
-        let params = EngineParams {
-            dt_factor: 0.4,
-            ..engine(Predictor::TwoPass)
-        };
+        let mut params = engine(Predictor::TwoPass);
+        params.numerics.dt_factor = 0.4;
         let (e, n, es, ns) = explicit_and_static(&sample, &m, &params);
         eprintln!("ν {nu}: explicit E/E0 {e:.4} ν_eff {n:.4}; static {es:.4} {ns:.4}");
         assert!((n - nu).abs() < 0.015, "ν {nu}: ν_eff {n}");
@@ -148,10 +149,8 @@ fn poisson_ratio_below_the_predictor_limit_is_refused() {
             limit
         );
         // dt 0.4 R/c_p: the default 0.5 is above the stable limit at ν = −0.5 (previous test)
-        let e = EngineParams {
-            dt_factor: 0.4,
-            ..engine(predictor)
-        };
+        let mut e = engine(predictor);
+        e.numerics.dt_factor = 0.4;
         for nu in bad {
             let err = run_compression(&sample, &material(nu), &e, &elastic(), &mut NoObserver)
                 .unwrap_err();
@@ -246,11 +245,9 @@ fn time_step_factors_up_to_the_stable_limit_agree_and_above_it_are_refused() {
         assert!((limit - expected_limit).abs() < 0.001, "{limit}");
         let mut e_ref = f64::NAN;
         for f in [0.5, 0.7 * limit, 0.85 * limit, 0.999 * limit] {
-            let e = EngineParams {
-                dt_factor: f,
-                rotation_law: kind,
-                ..engine(Predictor::TwoPass)
-            };
+            let mut e = engine(Predictor::TwoPass);
+            e.numerics.dt_factor = f;
+            e.model.rotation_law = kind;
             let r = run(&sample, &m, &e, &elastic());
             assert!(r.complete, "{} dt {f}: {:?}", kind.name(), r.error);
             let ee = r.summary.e_eff_pa / m.young_modulus_pa;
@@ -264,11 +261,9 @@ fn time_step_factors_up_to_the_stable_limit_agree_and_above_it_are_refused() {
             }
             assert!((ee / e_ref - 1.0).abs() < 2e-4, "dt {f}: {ee} vs {e_ref}");
         }
-        let e = EngineParams {
-            dt_factor: 1.001 * limit,
-            rotation_law: kind,
-            ..engine(Predictor::TwoPass)
-        };
+        let mut e = engine(Predictor::TwoPass);
+        e.numerics.dt_factor = 1.001 * limit;
+        e.model.rotation_law = kind;
         let err = run_compression(&sample, &m, &e, &elastic(), &mut NoObserver).unwrap_err();
         assert!(matches!(err, CoreError::TimeStepTooLarge { .. }), "{err}");
         assert!(err.to_string().contains("above the stable limit"), "{err}");
@@ -434,10 +429,8 @@ fn porous_near_incompressible_runs_are_stable() {
 fn porosity_060_is_flagged_at_the_default_rate_and_right_when_slow() {
     let m = material(0.3);
     let sample = brick(8.0, 12.0, 0.6, 2).unwrap();
-    let params = EngineParams {
-        rotation_law: RotationLawKind::HarmonicMean,
-        ..engine(Predictor::TwoPass)
-    };
+    let mut params = engine(Predictor::TwoPass);
+    params.model.rotation_law = RotationLawKind::HarmonicMean;
     let st = solve_modulus(&sample, &m, &params, &StaticParams::default()).unwrap();
     for (v, quasi_static) in [(0.5, false), (0.02, true)] {
         let scene = CompressionScene {

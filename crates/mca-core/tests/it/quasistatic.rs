@@ -2,8 +2,9 @@
 //! moduli against the explicit compression, the surface rules, determinism and the ν extremes.
 
 use mca_core::{
-    CompressionScene, CoreError, EngineParams, Material, NoObserver, Predictor, Simulation,
-    StaticMethod, StaticOperator, StaticParams, SurfaceRule, run_compression, solve_modulus,
+    CompressionScene, CoreError, EngineParams, InteractionModel, Material, NoObserver, Numerics,
+    Predictor, Simulation, StaticMethod, StaticOperator, StaticParams, SurfaceRule,
+    run_compression, solve_modulus,
 };
 use mca_lattice::Sample;
 use proptest::prelude::*;
@@ -93,7 +94,10 @@ fn operator_is_the_engines_linearisation_without_coupling() {
     let material = with_nu(0.0);
     for rule in [SurfaceRule::Plain, SurfaceRule::FaceArea] {
         let engine = EngineParams {
-            surface_rule: rule,
+            model: InteractionModel {
+                surface_rule: rule,
+                ..InteractionModel::default()
+            },
             ..EngineParams::default()
         };
         let op = StaticOperator::new(&sample, &material, &engine).unwrap();
@@ -131,7 +135,10 @@ fn operator_is_the_limit_of_the_mean_stress_predictor() {
         let mut errors = Vec::new();
         for predictor in [Predictor::TwoPass, Predictor::FourPass] {
             let e = EngineParams {
-                predictor,
+                numerics: Numerics {
+                    predictor,
+                    ..engine.numerics
+                },
                 ..engine
             };
             let eng = engine_forces(&sample, &material, &e, &u, &th);
@@ -217,7 +224,10 @@ fn static_moduli_agree_with_the_explicit_compression() {
 fn dynamic_relaxation_agrees_with_cg() {
     let sample = fcc(5.0, 7.5, 0.0, 1);
     let engine = EngineParams {
-        predictor: Predictor::FourPass,
+        numerics: Numerics {
+            predictor: Predictor::FourPass,
+            ..Numerics::default()
+        },
         ..EngineParams::default()
     };
     let cg = solve_modulus(&sample, &zro2_elastic(), &engine, &StaticParams::default()).unwrap();
@@ -250,7 +260,10 @@ fn plain_rule_is_softer_and_face_area_closer_to_e0() {
             &sample,
             &zro2_elastic(),
             &EngineParams {
-                surface_rule: rule,
+                model: InteractionModel {
+                    surface_rule: rule,
+                    ..InteractionModel::default()
+                },
                 ..EngineParams::default()
             },
             &StaticParams::default(),
@@ -329,7 +342,10 @@ fn one_and_two_threads_are_bit_identical() {
                     &sample,
                     &zro2_elastic(),
                     &EngineParams {
-                        threads,
+                        numerics: Numerics {
+                            threads,
+                            ..Numerics::default()
+                        },
                         ..EngineParams::default()
                     },
                     &StaticParams {
@@ -388,7 +404,10 @@ fn a_singular_operator_is_reported_as_stalled_early() {
     let sample = fcc(8.0, 12.0, 0.1, 2);
     let m = zro2_elastic();
     let free_rotations = EngineParams {
-        rotation_stiffness_factor: 0.0,
+        model: InteractionModel {
+            rotation_stiffness_factor: 0.0,
+            ..InteractionModel::default()
+        },
         ..EngineParams::default()
     };
     let err = solve_modulus(&sample, &m, &free_rotations, &StaticParams::default()).unwrap_err();

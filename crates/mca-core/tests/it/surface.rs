@@ -2,7 +2,7 @@
 //! surfaces"): in a uniaxial stress state σ_zz the face automata's homogenised tensor is exact,
 //! and the load carried across a lattice plane misses only the edge lines' share.
 
-use mca_core::{EngineParams, Simulation, State, SurfaceRule};
+use mca_core::{EngineParams, InteractionModel, Simulation, State, SurfaceRule};
 
 use crate::helpers::{fcc, zro2_elastic};
 
@@ -12,7 +12,10 @@ fn with_rule(sample: &mca_lattice::Sample, rule: SurfaceRule) -> Simulation {
         sample,
         &zro2_elastic(),
         &EngineParams {
-            surface_rule: rule,
+            model: InteractionModel {
+                surface_rule: rule,
+                ..InteractionModel::default()
+            },
             ..EngineParams::default()
         },
     )

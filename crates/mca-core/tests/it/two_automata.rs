@@ -1,6 +1,8 @@
 //! Two automata against the closed forms of docs/model.md (normal, shear and rotation laws).
 
-use mca_core::{EngineParams, Material, RotationLawKind, Simulation, SurfaceRule};
+use mca_core::{
+    EngineParams, InteractionModel, Material, RotationLawKind, Simulation, SurfaceRule,
+};
 
 use crate::helpers::custom;
 
@@ -9,7 +11,10 @@ const D: f64 = 1e-6;
 fn pair_sim(material: &Material, n: [f64; 3]) -> Simulation {
     let s = custom(vec![[0.0; 3], [D * n[0], D * n[1], D * n[2]]], &[(0, 1)]);
     let params = EngineParams {
-        surface_rule: SurfaceRule::Plain,
+        model: InteractionModel {
+            surface_rule: SurfaceRule::Plain,
+            ..InteractionModel::default()
+        },
         ..EngineParams::default()
     };
     Simulation::new(&s, material, &params).unwrap()
@@ -132,8 +137,11 @@ fn expected_rotation_stiffness(kind: RotationLawKind, g: f64) -> f64 {
 fn pair_sim_with(material: &Material, n: [f64; 3], kind: RotationLawKind) -> Simulation {
     let s = custom(vec![[0.0; 3], [D * n[0], D * n[1], D * n[2]]], &[(0, 1)]);
     let params = EngineParams {
-        surface_rule: SurfaceRule::Plain,
-        rotation_law: kind,
+        model: InteractionModel {
+            surface_rule: SurfaceRule::Plain,
+            rotation_law: kind,
+            ..InteractionModel::default()
+        },
         ..EngineParams::default()
     };
     Simulation::new(&s, material, &params).unwrap()
