@@ -145,14 +145,13 @@ impl EngineParams {
     }
 }
 
-/// The smallest Poisson's ratio the explicit engine accepts with `predictor`
-/// (docs/stability-extremes.md). The mean-stress coupling D = 1 − 2G/(3K) = 3ν/(1+ν) is the
-/// contraction factor of the fixed point σm = f(σm) the predictors solve; it falls below −1 for
-/// ν < −0.25. Measured on a solid base-5 brick loaded to 0.2 % and 2 % strain (v = 0.5 m/s,
-/// dt 0.5 R/c_p): two-pass is right down to ν = −0.65 and goes non-finite at −0.7 (limit −0.5,
-/// where free vibration is also flat); four-pass is right down to −0.4 and non-finite at −0.5
-/// (each repeated pass multiplies the error by |D| > 1; limit −0.25, |D| = 1); lagged is right
-/// at −0.26, silently 26 % low at −0.27 and non-finite at −0.28 (limit −0.2, |D| = 0.75).
+/// The smallest Poisson's ratio the explicit engine accepts with `predictor`. The mean-stress
+/// coupling D = 1 − 2G/(3K) = 3ν/(1+ν) is the contraction factor of the fixed point σm = f(σm)
+/// the predictors solve; it falls below −1 for ν < −0.25, where each repeated pass multiplies
+/// the error by |D| > 1. Each limit lies inside the range in which loading runs with that
+/// predictor were measured right, with a margin to where they went non-finite or, for lagged,
+/// silently wrong: two-pass −0.5, four-pass −0.25 (|D| = 1), lagged −0.2 (|D| = 0.75). The
+/// measurements are in docs/stability-extremes.md ("Mean-stress coupling: ν per predictor").
 /// Lagged runaways at D > 0 are stopped by [`Simulation::check_energy_balance`].
 pub fn min_explicit_poisson_ratio(predictor: Predictor) -> f64 {
     match predictor {
@@ -162,13 +161,14 @@ pub fn min_explicit_poisson_ratio(predictor: Predictor) -> f64 {
     }
 }
 
-/// The largest Poisson's ratio the explicit engine accepts (every predictor). Stable up to
-/// ν → 0.5, but E_eff comes out high against the static equilibrium of the same base-5 brick as
-/// ν → 0.5. With the plain end layers of the earlier rule: +1.1 % at ν = 0.45, +2.6 % at 0.49,
-/// +4.3 % at 0.499, which set this limit (the bias within 3 %, the paper's criterion for the
-/// solid brick). With the loaded-face end layers of the default rule: −0.1 % at 0.45, +0.4 % at
-/// 0.49, +0.9 % at 0.495, +1.6 % at 0.499, the same with four-pass (so not the predictor's
-/// convergence). Raising the limit waits on runs to fracture at ν > 0.49, not yet measured.
+/// The largest Poisson's ratio the explicit engine accepts (every predictor). A limit of
+/// accuracy, not of stability: the engine is stable up to ν → 0.5, but E_eff comes out
+/// increasingly high against the static equilibrium of the same brick as ν → 0.5. The limit
+/// keeps that bias within 3 %, the paper's criterion for the solid brick, with the plain end
+/// layers of the earlier surface rule, which set it; the default rule's loaded-face end layers
+/// leave less bias, so the limit could rise, but not before runs to fracture above 0.49 are
+/// checked. The measurements, per rule and predictor, are in docs/stability-extremes.md (the
+/// ν rows of the table and "Mean-stress coupling: ν per predictor").
 pub const MAX_EXPLICIT_POISSON_RATIO: f64 = 0.49;
 
 /// Refuses a material the explicit engine is not stable or accurate for with `predictor` (the
@@ -200,9 +200,9 @@ pub fn check_explicit_material(material: &Material, predictor: Predictor) -> Res
 
 /// A run stops as unstable when the kinetic energy exceeds this factor times the work done on
 /// the sample, W = KE + W_int (energy conservation: KE ≤ W, since the stored elastic energy and
-/// the dissipation are ≥ 0). Measured max KE/W: 0.9992 over healthy runs (step 1, when only the
-/// top layer moves; solid, C = 0.3 and 0.6, base 2, ν = −0.5 … 0.499, dt up to the limit,
-/// v up to 500 m/s, fracture), 69–75 when the lagged predictor ran away (ν = 0.1, 0.3).
+/// the dissipation are ≥ 0). The factor 2 sits between the two measured populations: healthy
+/// runs stay just below KE/W = 1 at every measured extreme of the inputs, runaways reach
+/// tens (docs/stability-extremes.md, "The energy detector").
 pub const ENERGY_RUNAWAY_FACTOR: f64 = 2.0;
 
 /// Energies after the last step.
