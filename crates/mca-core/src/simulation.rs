@@ -1,7 +1,7 @@
 //! A simulation: the state, the resolved constants, the thread pool and the boundary condition,
 //! stepped through [`Simulation::step`].
 //!
-//! Owns: validation of the engine knobs (once, at construction: the step itself never fails
+//! Owns: validation of the engine parameters (once, at construction: the step itself never fails
 //! except through the non-finite chokepoint), the explicit parallelism (a rayon pool of
 //! `threads` workers, faer-style: no global pool), the step workspace (allocated here once, so
 //! the step allocates nothing), the energy account and the step counter.
@@ -20,9 +20,12 @@ use crate::surface::SurfaceRule;
 use crate::timestep;
 use crate::workspace::StepWorkspace;
 
-/// Numerical knobs of the engine. Every field has a documented default ([`EngineParams::default`]).
+/// The numerical settings of the explicit integrator: how the equations are stepped, not what
+/// they say. Within their accepted ranges the time step and the predictor change a result only
+/// by the integration error, and `threads` not at all. Every field has a documented default
+/// ([`Numerics::default`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EngineParams {
+pub struct Numerics {
     /// dt = dt_factor · R / c_p. Default [`timestep::DEFAULT_DT_FACTOR`] (0.5); dt may not exceed
     /// [`timestep::stable_limit`] (0.6 R/c_s with the harmonic-mean rotation law, lowered by
     /// a stiffer law: 0.74 R/c_p at ν = 0.3 with the default Eq. 14 law).
@@ -31,13 +34,53 @@ pub struct EngineParams {
     pub dt_s: Option<f64>,
     /// Mean-stress predictor. Default [`Predictor::TwoPass`].
     pub predictor: Predictor,
+    /// Worker threads of the simulation's own rayon pool (≥ 1). Default 1. Results are
+    /// bit-identical for every value.
+    pub threads: usize,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Numerics {
+            dt_factor: timestep::DEFAULT_DT_FACTOR,
+            dt_s: None,
+            predictor: Predictor::TwoPass,
+            threads: 1,
+        }
+    }
+}
+
+impl Numerics {
+    /// Checks what can be checked without the material. The time step is checked when it is
+    /// resolved ([`timestep::resolve`], in [`Simulation::new`]): its limit depends on the
+    /// material's wave speeds and on the rotation law.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        check(
+            "engine.threads",
+            self.threads as f64,
+            self.threads >= 1 && self.threads <= 1024,
+            "must be in 1..=1024",
+        )
+    }
+}
+
+/// The physical model of the pair interaction beyond the material constants: the free-surface
+/// rule, what a broken pair still transmits, the relative-rotation law and the fracture
+/// criterion, several of them choices the paper leaves open. Changing any of them changes the
+/// physics, so a scene records every one. Every field has a documented default
+/// ([`InteractionModel::default`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InteractionModel {
     /// Free-surface rule. Default [`SurfaceRule::FaceArea`].
     pub surface_rule: SurfaceRule,
     /// Coulomb friction coefficient μ_f of broken pairs in contact (≥ 0; +inf: no cap, broken
-    /// pairs keep their full shear and moment in compression). Default 0: the paper describes
-    /// an unlinked pair only by what it no longer resists and gives no friction, so it resists
-    /// overlap only (docs/model.md "Broken pairs"; the reference code's examples use 0.3).
-    /// Scenes in which pairs can break must state it.
+    /// pairs keep their full shear and moment in compression). Default 0, a model choice rather
+    /// than a measured value: the paper describes an unlinked pair only by what it no longer
+    /// resists and gives no friction, so the default adds nothing to that description and the
+    /// pair resists overlap only (docs/model.md "Broken pairs" gives the reasoning and the
+    /// study behind it; the reference code's examples use 0.3). Because the value is a choice,
+    /// the CLI does not fall back on it silently: a scene in which pairs can break must state
+    /// `engine.friction`.
     pub friction: f64,
     /// The relative-rotation law (its specific stiffness k_ij). Default
     /// [`RotationLawKind::PaperEq14`], k = G_i + G_j.
@@ -47,28 +90,22 @@ pub struct EngineParams {
     pub rotation_stiffness_factor: f64,
     /// Fracture criterion. Default Mises (S0).
     pub fracture: Fracture,
-    /// Worker threads of the simulation's own rayon pool (≥ 1). Default 1. Results are
-    /// bit-identical for every value.
-    pub threads: usize,
 }
 
-impl Default for EngineParams {
+impl Default for InteractionModel {
     fn default() -> Self {
-        EngineParams {
-            dt_factor: timestep::DEFAULT_DT_FACTOR,
-            dt_s: None,
-            predictor: Predictor::TwoPass,
+        InteractionModel {
             surface_rule: SurfaceRule::FaceArea,
             friction: 0.0,
             rotation_law: RotationLawKind::PaperEq14,
             rotation_stiffness_factor: 1.0,
             fracture: Fracture::default(),
-            threads: 1,
         }
     }
 }
 
-impl EngineParams {
+impl InteractionModel {
+    /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<(), CoreError> {
         // +inf is allowed: broken pairs keep their full shear and moment in compression
         if self.friction != f64::INFINITY {
@@ -85,24 +122,36 @@ impl EngineParams {
             self.rotation_stiffness_factor >= 0.0,
             "must be >= 0",
         )?;
-        check(
-            "engine.threads",
-            self.threads as f64,
-            self.threads >= 1 && self.threads <= 1024,
-            "must be in 1..=1024",
-        )?;
         self.fracture.validate()
     }
 }
 
-/// The smallest Poisson's ratio the explicit engine accepts with `predictor`
-/// (docs/stability-extremes.md). The mean-stress coupling D = 1 − 2G/(3K) = 3ν/(1+ν) is the
-/// contraction factor of the fixed point σm = f(σm) the predictors solve; it falls below −1 for
-/// ν < −0.25. Measured on a solid base-5 brick loaded to 0.2 % and 2 % strain (v = 0.5 m/s,
-/// dt 0.5 R/c_p): two-pass is right down to ν = −0.65 and goes non-finite at −0.7 (limit −0.5,
-/// where free vibration is also flat); four-pass is right down to −0.4 and non-finite at −0.5
-/// (each repeated pass multiplies the error by |D| > 1; limit −0.25, |D| = 1); lagged is right
-/// at −0.26, silently 26 % low at −0.27 and non-finite at −0.28 (limit −0.2, |D| = 0.75).
+/// Everything the engine needs besides the sample and the material: how it integrates
+/// ([`Numerics`]) and what it integrates ([`InteractionModel`]). Kept as one value so that the
+/// constructors take one argument; the default is both parts' defaults.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EngineParams {
+    /// How the equations are stepped.
+    pub numerics: Numerics,
+    /// What the equations say about a pair, beyond the material.
+    pub model: InteractionModel,
+}
+
+impl EngineParams {
+    /// Validates both parts (the model, then the numerics).
+    pub fn validate(&self) -> Result<(), CoreError> {
+        self.model.validate()?;
+        self.numerics.validate()
+    }
+}
+
+/// The smallest Poisson's ratio the explicit engine accepts with `predictor`. The mean-stress
+/// coupling D = 1 − 2G/(3K) = 3ν/(1+ν) is the contraction factor of the fixed point σm = f(σm)
+/// the predictors solve; it falls below −1 for ν < −0.25, where each repeated pass multiplies
+/// the error by |D| > 1. Each limit lies inside the range in which loading runs with that
+/// predictor were measured right, with a margin to where they went non-finite or, for lagged,
+/// silently wrong: two-pass −0.5, four-pass −0.25 (|D| = 1), lagged −0.2 (|D| = 0.75). The
+/// measurements are in docs/stability-extremes.md ("Mean-stress coupling: ν per predictor").
 /// Lagged runaways at D > 0 are stopped by [`Simulation::check_energy_balance`].
 pub fn min_explicit_poisson_ratio(predictor: Predictor) -> f64 {
     match predictor {
@@ -112,13 +161,14 @@ pub fn min_explicit_poisson_ratio(predictor: Predictor) -> f64 {
     }
 }
 
-/// The largest Poisson's ratio the explicit engine accepts (every predictor). Stable up to
-/// ν → 0.5, but E_eff comes out high against the static equilibrium of the same base-5 brick as
-/// ν → 0.5. With the plain end layers of the earlier rule: +1.1 % at ν = 0.45, +2.6 % at 0.49,
-/// +4.3 % at 0.499, which set this limit (the bias within 3 %, the paper's criterion for the
-/// solid brick). With the loaded-face end layers of the default rule: −0.1 % at 0.45, +0.4 % at
-/// 0.49, +0.9 % at 0.495, +1.6 % at 0.499, the same with four-pass (so not the predictor's
-/// convergence). Raising the limit waits on runs to fracture at ν > 0.49, not yet measured.
+/// The largest Poisson's ratio the explicit engine accepts (every predictor). A limit of
+/// accuracy, not of stability: the engine is stable up to ν → 0.5, but E_eff comes out
+/// increasingly high against the static equilibrium of the same brick as ν → 0.5. The limit
+/// keeps that bias within 3 %, the paper's criterion for the solid brick, with the plain end
+/// layers of the earlier surface rule, which set it; the default rule's loaded-face end layers
+/// leave less bias, so the limit could rise, but not before runs to fracture above 0.49 are
+/// checked. The measurements, per rule and predictor, are in docs/stability-extremes.md (the
+/// ν rows of the table and "Mean-stress coupling: ν per predictor").
 pub const MAX_EXPLICIT_POISSON_RATIO: f64 = 0.49;
 
 /// Refuses a material the explicit engine is not stable or accurate for with `predictor` (the
@@ -150,9 +200,9 @@ pub fn check_explicit_material(material: &Material, predictor: Predictor) -> Res
 
 /// A run stops as unstable when the kinetic energy exceeds this factor times the work done on
 /// the sample, W = KE + W_int (energy conservation: KE ≤ W, since the stored elastic energy and
-/// the dissipation are ≥ 0). Measured max KE/W: 0.9992 over healthy runs (step 1, when only the
-/// top layer moves; solid, C = 0.3 and 0.6, base 2, ν = −0.5 … 0.499, dt up to the limit,
-/// v up to 500 m/s, fracture), 69–75 when the lagged predictor ran away (ν = 0.1, 0.3).
+/// the dissipation are ≥ 0). The factor 2 sits between the two measured populations: healthy
+/// runs stay just below KE/W = 1 at every measured extreme of the inputs, runaways reach
+/// tens (docs/stability-extremes.md, "The energy detector").
 pub const ENERGY_RUNAWAY_FACTOR: f64 = 2.0;
 
 /// Energies after the last step.
@@ -204,34 +254,34 @@ impl Simulation {
     ) -> Result<Simulation, CoreError> {
         material.validate()?;
         params.validate()?;
-        check_explicit_material(material, params.predictor)?;
+        check_explicit_material(material, params.numerics.predictor)?;
         let rotation = RotationLaw::of(
             material,
-            params.rotation_law,
-            params.rotation_stiffness_factor,
+            params.model.rotation_law,
+            params.model.rotation_stiffness_factor,
         );
         let dt = timestep::resolve(
             material,
             sample.brick.diameter_m,
             rotation.stiffness(),
-            params.dt_factor,
-            params.dt_s,
+            params.numerics.dt_factor,
+            params.numerics.dt_s,
         )?;
-        let state = State::new(sample, material, params.surface_rule)?;
+        let state = State::new(sample, material, params.model.surface_rule)?;
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(params.threads)
+            .num_threads(params.numerics.threads)
             .build()
             .map_err(|e| CoreError::ThreadPool {
-                threads: params.threads,
+                threads: params.numerics.threads,
                 reason: e.to_string(),
             })?;
         let constants = StepConstants::new(
             material,
             state.radius,
             dt,
-            params.friction,
-            params.predictor,
-            params.fracture,
+            params.model.friction,
+            params.numerics.predictor,
+            params.model.fracture,
         );
         let constants = StepConstants {
             rotation,
@@ -385,7 +435,7 @@ impl Simulation {
     }
 
     pub fn threads(&self) -> usize {
-        self.params.threads
+        self.params.numerics.threads
     }
 
     /// Σ F_z of the internal forces on the automata of `members` (a reaction force), N.
