@@ -14,24 +14,8 @@ use anyhow::{Context, Result, bail};
 
 use crate::common;
 
-/// The sweep of the check: 3 porosities × 4 seeds of a seconds-long elastic brick.
-const SWEEP: &str = r#"
-[scene.sample]
-diameter_m = 1e-6
-base = 3
-height = 4
-[scene.material]
-young_modulus_pa = 80e9
-poisson_ratio = 0.3
-density_kg_m3 = 6000
-strength_pa = inf
-[scene.loading]
-max_strain = 0.002
-velocity_m_s = 0.5
-[grid]
-"sample.porosity" = [0.0, 0.1, 0.2]
-"sample.seed" = [1, 2, 3, 4]
-"#;
+/// The sweep of the check, shared with the test suite's shard test.
+const SWEEP_FILE: &str = "configs/sweeps/tiny-elastic.toml";
 
 fn need(program: &str) -> Result<()> {
     let found = std::env::var_os("PATH")
@@ -171,8 +155,7 @@ fn submit_and_compare(dir: &Path, conf: &Path, mca: &Path, start: Instant) -> Re
         std::thread::sleep(Duration::from_millis(500));
     }
     let ready_s = start.elapsed().as_secs_f64();
-    let sweep = dir.join("sweep.toml");
-    std::fs::write(&sweep, SWEEP)?;
+    let sweep = common::workspace_root().join(SWEEP_FILE);
     let (whole, sharded) = (dir.join("whole"), dir.join("sharded"));
     run(
         Command::new(mca)

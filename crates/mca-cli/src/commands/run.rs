@@ -33,14 +33,16 @@ use crate::output::vtk::write_pvd;
 
 use crate::scene::{ResolvedRun, Scene, Solver};
 
+/// The flags `mca run` and `mca modulus` share.
 #[derive(Args)]
-pub struct RunArgs {
+pub struct SceneArgs {
     /// Scene file (TOML). Without it, the embedded default scene.
     pub scene: Option<PathBuf>,
     /// Override a scene key, e.g. `--set sample.porosity=0.3` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Output directory (summary.json, diagram.csv, scene.toml, log.txt, run.pvd and vtk/).
+    /// Output directory: summary.json and scene.toml; `mca run` adds diagram.csv, log.txt and
+    /// the VTK and LAMMPS frames it is asked for.
     #[arg(long, default_value = "mca-out")]
     pub out: PathBuf,
     /// Print the summary as one JSON object on stdout.
@@ -49,6 +51,12 @@ pub struct RunArgs {
     /// Worker threads (overrides engine.threads; results are identical for any value).
     #[arg(long)]
     pub threads: Option<usize>,
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub common: SceneArgs,
     /// Write a VTK frame at step 0, every EVERY steps and at the end (overrides
     /// output.vtk_every_steps); binary, compressed, indexed by run.pvd for ParaView.
     #[arg(long, value_name = "EVERY")]
@@ -59,24 +67,12 @@ pub struct RunArgs {
     pub dump: Option<u64>,
 }
 
-/// The flags of `mca modulus`: those of `mca run` without `--vtk` (a static solve has no time
-/// steps to snapshot).
+/// The flags of `mca modulus`: those of `mca run` without the frames (a static solve has no
+/// time steps to snapshot).
 #[derive(Args)]
 pub struct ModulusArgs {
-    /// Scene file (TOML). Without it, the embedded default scene.
-    pub scene: Option<PathBuf>,
-    /// Override a scene key, e.g. `--set sample.porosity=0.3` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub sets: Vec<String>,
-    /// Output directory (summary.json, scene.toml).
-    #[arg(long, default_value = "mca-out")]
-    pub out: PathBuf,
-    /// Print the summary as one JSON object on stdout.
-    #[arg(long)]
-    pub json: bool,
-    /// Worker threads (overrides engine.threads; results are identical for any value).
-    #[arg(long)]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub common: SceneArgs,
 }
 
 pub fn execute(args: RunArgs) -> Result<()> {
@@ -86,11 +82,7 @@ pub fn execute(args: RunArgs) -> Result<()> {
 /// `mca modulus`: `mca run` with `run.solver = "static"`.
 pub fn execute_modulus(args: ModulusArgs) -> Result<()> {
     let args = RunArgs {
-        scene: args.scene,
-        sets: args.sets,
-        out: args.out,
-        json: args.json,
-        threads: args.threads,
+        common: args.common,
         vtk: None,
         dump: None,
     };
@@ -99,9 +91,9 @@ pub fn execute_modulus(args: ModulusArgs) -> Result<()> {
 
 /// `mca run`, or `mca modulus` when `force_static` (the scene's solver becomes "static").
 pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
-    let mut scene = Scene::load(args.scene.as_deref())?;
-    scene.apply_sets(&args.sets)?;
-    if let Some(t) = args.threads {
+    let mut scene = Scene::load(args.common.scene.as_deref())?;
+    scene.apply_sets(&args.common.sets)?;
+    if let Some(t) = args.common.threads {
         scene.apply_sets(&[format!("engine.threads={t}")])?;
     }
     if let Some(v) = args.vtk {
@@ -125,7 +117,7 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
     let run = job.compression()?;
 
     // validated: from here on, files are written
-    let dir = prepare_out(&args.out, &job)?;
+    let dir = prepare_out(&args.common.out, &job)?;
     let out = dir.path().to_path_buf();
 
     let cancel = Arc::new(AtomicBool::new(false));
@@ -183,7 +175,7 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
             out.join("summary.json").display()
         )));
     }
-    if args.json {
+    if args.common.json {
         crate::outln!("{text}");
     } else {
         print_summary(&report, summary.complete, &out);
@@ -214,7 +206,7 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
 /// is no loading history), print.
 fn execute_static(args: &RunArgs, job: &Job) -> Result<()> {
     job.validate()?;
-    let dir = prepare_out(&args.out, job)?;
+    let dir = prepare_out(&args.common.out, job)?;
     let out = dir.path();
     let report = job.solve_static();
     let summary = job.static_summary(&report);
@@ -228,7 +220,7 @@ fn execute_static(args: &RunArgs, job: &Job) -> Result<()> {
         )
     })?;
     if let (false, Some(why)) = (summary.complete, &summary.error) {
-        if !args.json {
+        if !args.common.json {
             crate::outln!("static solve INCOMPLETE");
         }
         return Err(anyhow::anyhow!(
@@ -236,7 +228,7 @@ fn execute_static(args: &RunArgs, job: &Job) -> Result<()> {
             out.join("summary.json").display()
         ));
     }
-    if args.json {
+    if args.common.json {
         crate::outln!("{text}");
     } else {
         crate::outln!(

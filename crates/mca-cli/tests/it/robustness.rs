@@ -21,23 +21,9 @@ fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// A tiny fracture scene: a 3 × 3 × 4 d solid fcc brick loaded to 0.3 % strain.
-const TINY: &[&str] = &[
-    "--set",
-    "sample.base=3",
-    "--set",
-    "sample.height=4",
-    "--set",
-    "sample.porosity=0",
-    "--set",
-    "loading.max_strain=0.003",
-    "--set",
-    "loading.velocity_m_s=2",
-];
-
 fn run_tiny(out: &Path, extra: &[&str]) -> std::process::Output {
     let mut args = vec!["run", "--threads", "1", "--out", out.to_str().unwrap()];
-    args.extend_from_slice(TINY);
+    args.extend_from_slice(crate::common::TINY);
     args.extend_from_slice(extra);
     mca(&args)
 }
@@ -142,26 +128,7 @@ fn vtk_frames_start_at_step_zero_and_fall_on_exact_steps() {
 #[test]
 fn sigterm_stops_a_run_with_an_incomplete_summary() {
     let out = temp_dir("sigterm");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_mca"))
-        .args([
-            "run",
-            "--threads",
-            "1",
-            "--out",
-            out.to_str().unwrap(),
-            "--set",
-            "sample.base=8",
-            "--set",
-            "sample.height=12",
-            "--set",
-            "loading.velocity_m_s=0.05",
-            "--set",
-            "loading.max_steps=100000000",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = crate::common::spawn_long_run(&out);
     // wait until the run has started stepping (its log has the header line)
     let start = Instant::now();
     while !std::fs::read_to_string(out.join("log.txt")).is_ok_and(|t| !t.is_empty()) {
@@ -202,26 +169,7 @@ fn sigterm_stops_a_run_with_an_incomplete_summary() {
 #[test]
 fn a_second_run_into_a_busy_directory_is_refused() {
     let out = temp_dir("busy");
-    let mut first = Command::new(env!("CARGO_BIN_EXE_mca"))
-        .args([
-            "run",
-            "--threads",
-            "1",
-            "--out",
-            out.to_str().unwrap(),
-            "--set",
-            "sample.base=8",
-            "--set",
-            "sample.height=12",
-            "--set",
-            "loading.velocity_m_s=0.05",
-            "--set",
-            "loading.max_steps=100000000",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut first = crate::common::spawn_long_run(&out);
     let start = Instant::now();
     while !out.join("log.txt").exists() {
         assert!(

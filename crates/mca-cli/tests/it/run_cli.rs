@@ -9,20 +9,6 @@ fn temp_dir(name: &str) -> PathBuf {
     crate::common::temp_dir("run-cli", name)
 }
 
-/// A tiny elastic scene: 3 × 3 × 4 d fcc brick to 0.3 % strain.
-const TINY: &[&str] = &[
-    "--set",
-    "sample.base=3",
-    "--set",
-    "sample.height=4",
-    "--set",
-    "sample.porosity=0",
-    "--set",
-    "loading.max_strain=0.003",
-    "--set",
-    "loading.velocity_m_s=2",
-];
-
 #[test]
 fn a_run_writes_diagram_summary_scene_and_vtk() {
     let out = temp_dir("files");
@@ -36,7 +22,7 @@ fn a_run_writes_diagram_summary_scene_and_vtk() {
         "--out",
         out.to_str().unwrap(),
     ];
-    args.extend_from_slice(TINY);
+    args.extend_from_slice(crate::common::TINY);
     let o = mca(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -109,7 +95,7 @@ fn thread_count_does_not_change_the_result() {
             "--out",
             out.to_str().unwrap(),
         ];
-        args.extend_from_slice(TINY);
+        args.extend_from_slice(crate::common::TINY);
         let o = mca(&args);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let csv = std::fs::read_to_string(out.join("diagram.csv")).unwrap();

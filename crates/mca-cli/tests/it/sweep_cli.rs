@@ -11,24 +11,8 @@ fn temp_dir(name: &str) -> PathBuf {
     crate::common::temp_dir("sweep-cli", name)
 }
 
-/// 12 seconds-long elastic runs: 3 porosities × 4 seeds of a 3 × 3 × 4 d brick.
-const SWEEP: &str = r#"
-[scene.sample]
-diameter_m = 1e-6
-base = 3
-height = 4
-[scene.material]
-young_modulus_pa = 80e9
-poisson_ratio = 0.3
-density_kg_m3 = 6000
-strength_pa = inf
-[scene.loading]
-max_strain = 0.002
-velocity_m_s = 0.5
-[grid]
-"sample.porosity" = [0.0, 0.1, 0.2]
-"sample.seed" = [1, 2, 3, 4]
-"#;
+/// 12 seconds-long elastic runs (configs/sweeps/tiny-elastic.toml).
+const SWEEP: &str = include_str!("../../../../configs/sweeps/tiny-elastic.toml");
 
 fn write_sweep(dir: &Path, text: &str) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();

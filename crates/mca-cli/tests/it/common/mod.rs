@@ -21,3 +21,43 @@ pub fn temp_dir(suite: &str, name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     dir
 }
+
+/// `--set` flags of a tiny explicit scene: a solid 3 × 3 × 4 d fcc brick of the default scene
+/// to 0.3 % strain at 2 m/s (a fraction of a second).
+pub const TINY: &[&str] = &[
+    "--set",
+    "sample.base=3",
+    "--set",
+    "sample.height=4",
+    "--set",
+    "sample.porosity=0",
+    "--set",
+    "loading.max_strain=0.003",
+    "--set",
+    "loading.velocity_m_s=2",
+];
+
+/// Starts, in the background, a default-scene run into `out` that takes minutes (a base-8
+/// brick loaded slowly, with the step cap raised), for tests that stop or race it.
+pub fn spawn_long_run(out: &std::path::Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_mca"))
+        .args([
+            "run",
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "sample.base=8",
+            "--set",
+            "sample.height=12",
+            "--set",
+            "loading.velocity_m_s=0.05",
+            "--set",
+            "loading.max_steps=100000000",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn mca")
+}
