@@ -496,7 +496,7 @@ impl Scene {
 
     /// Deserializes one section (an absent section is read as empty, so required keys
     /// report themselves as missing).
-    /// `[fracture]`: mca-core's [`Fracture`](mca_core::Fracture) read directly (its variant is
+    /// `[fracture]`: mca-core's [`Fracture`] read directly (its variant is
     /// `criterion`, its parameters the other keys; without `criterion`, the paper's Mises).
     pub fn fracture(&self) -> Result<mca_core::Fracture> {
         let mut table = match self.table.get("fracture") {

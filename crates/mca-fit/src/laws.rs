@@ -7,8 +7,8 @@
 //! coefficients at fixed exponents, for Eq. 17). Must not know: the solver's internals or how
 //! data are read.
 //!
-//! Parameter order (y0 first only when fitted): power [y0] Cmax m; shifted-power EP Cmax m;
-//! exp [y0] m; eq17 [y0] Cmax m C1 n.
+//! Parameter order (y0 first only when fitted): power \[y0\] Cmax m; shifted-power EP Cmax m;
+//! exp \[y0\] m; eq17 \[y0\] Cmax m C1 n.
 
 use crate::curve::{FitOptions, FitReport, Model, fit_curve};
 use crate::error::FitError;

@@ -37,7 +37,7 @@ use crate::sweep::{RunSpec, SweepOptions, SweepResult, read_result, result_path,
 pub struct SweepArgs {
     /// The sweep file (TOML): base scene, grid, optional sizes and fields.
     pub sweep: PathBuf,
-    /// Output directory: runs/<id>.json (+ .csv), aggregate.csv, aggregate.json, sweep.toml.
+    /// Output directory: `runs/<id>.json` (+ `.csv`), aggregate.csv, aggregate.json, sweep.toml.
     #[arg(long, default_value = "mca-sweep")]
     pub out: PathBuf,
     /// Run only shard I of N (0-based), e.g. `--shard 0/3`; the same runs on every machine.
