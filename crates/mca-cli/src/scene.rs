@@ -553,7 +553,7 @@ impl Scene {
 
 /// Reads `VALUE` as a TOML value; anything that is not valid TOML is a string, so
 /// `--set sample.packing=sc` works without quotes.
-fn parse_value(text: &str) -> toml::Value {
+pub(crate) fn parse_value(text: &str) -> toml::Value {
     let doc = format!("v = {text}");
     match toml::from_str::<toml::Table>(&doc) {
         Ok(mut t) => t

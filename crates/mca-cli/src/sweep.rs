@@ -234,6 +234,22 @@ fn run_one(run: &RunSpec, scene: &Scene, dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// A summary field by dotted name (`sample.n_automata` reaches into `sample`); Null when absent.
+pub fn summary_field<'a>(summary: &'a Value, field: &str) -> &'a Value {
+    field.split('.').fold(summary, |v, key| &v[key])
+}
+
+/// A JSON value as a CSV cell: numbers, booleans and strings as they are, anything else
+/// (null, a missing field) empty.
+pub fn csv_cell(value: &Value) -> String {
+    match value {
+        Value::Number(n) => n.to_string(),
+        Value::Bool(b) => b.to_string(),
+        Value::String(s) => s.clone(),
+        _ => String::new(),
+    }
+}
+
 /// Writes the chosen summary fields of every result as one CSV (one row per run; dotted names
 /// reach into nested objects, e.g. `sample.n_automata`). A missing run or field is an empty cell.
 pub fn write_aggregate(path: &Path, results: &[SweepResult], fields: &[&str]) -> Result<()> {
@@ -247,13 +263,7 @@ pub fn write_aggregate(path: &Path, results: &[SweepResult], fields: &[&str]) ->
             .unwrap_or(Value::Null);
         let mut record = vec![r.run_id.clone()];
         for f in fields {
-            let v = f.split('.').fold(&value, |v, key| &v[key]);
-            record.push(match v {
-                Value::Number(n) => n.to_string(),
-                Value::Bool(b) => b.to_string(),
-                Value::String(s) => s.clone(),
-                _ => String::new(),
-            });
+            record.push(csv_cell(summary_field(&value, f)));
         }
         csv.write_record(&record)?;
     }

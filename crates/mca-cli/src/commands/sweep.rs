@@ -31,7 +31,10 @@ use serde::Deserialize;
 use crate::error::input_error;
 use crate::output::atomic::write_atomic;
 use crate::scene::Scene;
-use crate::sweep::{RunSpec, SweepOptions, SweepResult, read_result, result_path, run_sweep};
+use crate::sweep::{
+    RunSpec, SweepOptions, SweepResult, csv_cell, read_result, result_path, run_sweep,
+    summary_field,
+};
 
 #[derive(Args)]
 pub struct SweepArgs {
@@ -457,13 +460,8 @@ fn aggregate(dir: &Path, sweep: &Sweep) -> Result<()> {
         record.extend(row.iter().map(|(_, v)| v.trim_matches('"').to_string()));
         let mut fields = serde_json::Map::new();
         for f in &sweep.fields {
-            let v = f.split('.').fold(&value, |v, key| &v[key]);
-            record.push(match v {
-                serde_json::Value::Number(n) => n.to_string(),
-                serde_json::Value::Bool(b) => b.to_string(),
-                serde_json::Value::String(s) => s.clone(),
-                _ => String::new(),
-            });
+            let v = summary_field(&value, f);
+            record.push(csv_cell(v));
             fields.insert(f.clone(), v.clone());
         }
         csv.write_record(&record)?;
@@ -505,12 +503,10 @@ fn aggregate(dir: &Path, sweep: &Sweep) -> Result<()> {
     Ok(())
 }
 
+/// A grid value (TOML text) as JSON, read as `--set` reads it.
 fn toml_text_to_json(text: &str) -> serde_json::Value {
-    toml::from_str::<toml::Table>(&format!("v = {text}"))
-        .ok()
-        .and_then(|mut t| t.remove("v"))
-        .and_then(|v| serde_json::to_value(v).ok())
-        .unwrap_or_else(|| serde_json::Value::String(text.to_string()))
+    serde_json::to_value(crate::scene::parse_value(text))
+        .unwrap_or_else(|_| serde_json::Value::String(text.to_string()))
 }
 
 /// The sbatch scripts of a sharded sweep: an array of `shards` tasks and an aggregate job that
