@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use mca_cli::job::RunSummary;
+use mca_cli::output::checkpoint::CheckpointEvery;
 use mca_cli::scene::Scene;
 use mca_cli::sweep::{RunSpec, SweepOptions, SweepResult, run_sweep};
 use mca_fit::{FitOptions, FitReport, Law, LawKind};
@@ -177,6 +178,8 @@ pub fn sweep_runs(
         parallel_runs: parallel,
         threads_per_run: 1,
         progress: true,
+        // long paper-size runs survive a killed session: the rerun continues them
+        checkpoint_every: Some(CheckpointEvery::Wall(std::time::Duration::from_secs(600))),
     };
     eprintln!(
         "{} runs ({} cached) into {}",

@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use mca_cli::job::RunSummary;
+use mca_cli::output::checkpoint::CheckpointEvery;
 use mca_cli::scene::Scene;
 use mca_cli::sweep::{RunSpec, SweepOptions, SweepResult, run_sweep};
 use serde::Deserialize;
@@ -255,6 +256,8 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         parallel_runs: parallel,
         threads_per_run: 1,
         progress: true,
+        // long paper-size runs survive a killed session: the rerun continues them
+        checkpoint_every: Some(CheckpointEvery::Wall(std::time::Duration::from_secs(600))),
     };
     let results = run_sweep(&base, &plan.runs, out, &options)?;
     let sweep_wall = start.elapsed().as_secs_f64();

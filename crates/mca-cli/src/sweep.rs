@@ -16,6 +16,7 @@ use serde_json::Value;
 
 use crate::job::{Job, RunSummary};
 use crate::output::atomic::write_atomic;
+use crate::output::checkpoint::{self, CHECKPOINT_FILE, CheckpointEvery, OutputMarks};
 use crate::output::diagram;
 use crate::scene::{ResolvedRun, Scene, Solver};
 
@@ -35,6 +36,10 @@ pub struct SweepOptions {
     pub threads_per_run: usize,
     /// Show an overall progress bar on a terminal (stderr).
     pub progress: bool,
+    /// Checkpoint each explicit run at this cadence (`runs/<id>.checkpoint.mca`), so that a
+    /// sweep killed in the middle of a long run continues that run where it was when rerun.
+    /// None: no checkpoints, an unfinished run starts again.
+    pub checkpoint_every: Option<CheckpointEvery>,
 }
 
 impl Default for SweepOptions {
@@ -44,6 +49,7 @@ impl Default for SweepOptions {
             parallel_runs: cores,
             threads_per_run: 1,
             progress: true,
+            checkpoint_every: None,
         }
     }
 }
@@ -172,7 +178,7 @@ pub fn run_sweep(
                     let slot = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let Some(&k) = todo.get(slot) else { break };
                     let (run, scene, _) = &prepared[k];
-                    if let Err(e) = run_one(run, scene, dir) {
+                    if let Err(e) = run_one(run, scene, dir, options.checkpoint_every) {
                         failures
                             .lock()
                             .expect("no panics while locked")
@@ -206,10 +212,21 @@ pub fn run_sweep(
     Ok(results)
 }
 
-fn run_one(run: &RunSpec, scene: &Scene, dir: &Path) -> Result<()> {
+/// The checkpoint file of a sweep run.
+pub fn checkpoint_path(dir: &Path, id: &str) -> PathBuf {
+    dir.join("runs").join(format!("{id}.{CHECKPOINT_FILE}"))
+}
+
+fn run_one(run: &RunSpec, scene: &Scene, dir: &Path, every: Option<CheckpointEvery>) -> Result<()> {
     let job = Job::prepare(scene.clone())?;
     let mut rows = mca_core::Recorder::default();
-    let mut summary = job.run(&mut rows)?;
+    let checkpoint_file = checkpoint_path(dir, &run.id);
+    let mut summary = match every {
+        Some(every) if job.resolved.solver == Solver::Explicit => {
+            run_checkpointed(&job, &run.id, &checkpoint_file, every, &mut rows)?
+        }
+        _ => job.run(&mut rows)?,
+    };
     summary.run_id = Some(run.id.clone());
     summary.overrides = Some(run.sets.clone());
     if job.resolved.solver == Solver::Explicit {
@@ -228,10 +245,115 @@ fn run_one(run: &RunSpec, scene: &Scene, dir: &Path) -> Result<()> {
         &result_path(dir, &run.id),
         summary.to_json_text()?.as_bytes(),
     )?;
+    if summary.complete {
+        // the result supersedes it
+        let _ = std::fs::remove_file(&checkpoint_file);
+    }
     if let Some(e) = &summary.error {
         anyhow::bail!("{e}");
     }
     Ok(())
+}
+
+/// Runs `job` (explicit) with checkpoints at `every` into `path`, continuing from the checkpoint
+/// there when it is of this run and of this build; one that is not (another build's, a damaged
+/// one, another scene's) is reported and set aside, and the run starts from the beginning.
+fn run_checkpointed(
+    job: &Job,
+    id: &str,
+    path: &Path,
+    every: CheckpointEvery,
+    rows: &mut mca_core::Recorder,
+) -> Result<RunSummary> {
+    let scene_toml = toml::to_string(&job.resolved_scene()).unwrap_or_default();
+    let resume = if path.exists() {
+        match checkpoint::read(path) {
+            Ok(c) if c.scene_toml == scene_toml => Some(c),
+            Ok(_) => {
+                eprintln!(
+                    "sweep run `{id}`: {} is of another scene; starting the run again",
+                    path.display()
+                );
+                None
+            }
+            Err(e) => {
+                eprintln!("sweep run `{id}`: not continued: {e:#}; starting the run again");
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let run = job.compression()?;
+    let mut observer = SweepCheckpoints {
+        rows,
+        path,
+        every,
+        scene_source: &job.scene.source,
+        scene_toml: &scene_toml,
+        last: std::time::Instant::now(),
+        error: None,
+    };
+    let report = match resume {
+        Some(c) => {
+            eprintln!(
+                "sweep run `{id}`: continuing from its checkpoint at step {}",
+                c.run.steps()
+            );
+            observer.rows.rows.extend_from_slice(c.run.rows());
+            run.resume(c.run, &mut observer)
+                .map_err(crate::error::core_error)?
+        }
+        None => run.run(&mut observer),
+    };
+    if let Some(e) = observer.error {
+        return Err(e);
+    }
+    let n_rows = observer.rows.rows.len();
+    Ok(job.explicit_summary(&report, n_rows))
+}
+
+/// Keeps a sweep run's rows and writes its checkpoints.
+struct SweepCheckpoints<'a> {
+    rows: &'a mut mca_core::Recorder,
+    path: &'a Path,
+    every: CheckpointEvery,
+    scene_source: &'a str,
+    scene_toml: &'a str,
+    last: std::time::Instant,
+    error: Option<anyhow::Error>,
+}
+
+impl mca_core::Observer for SweepCheckpoints<'_> {
+    fn row(&mut self, row: &mca_core::DiagramRow) {
+        self.rows.row(row);
+    }
+
+    fn checkpoint_due(&mut self, step: u64) -> bool {
+        match self.every {
+            CheckpointEvery::Steps(n) => step.is_multiple_of(n),
+            CheckpointEvery::Wall(d) => self.last.elapsed() >= d,
+        }
+    }
+
+    fn checkpoint(&mut self, run: &mca_core::RunCheckpoint) -> mca_core::Control {
+        let written = checkpoint::write(
+            self.path,
+            self.scene_source,
+            self.scene_toml,
+            self.every,
+            &OutputMarks::default(),
+            run,
+        );
+        self.last = std::time::Instant::now();
+        match written {
+            Ok(()) => mca_core::Control::Continue,
+            Err(e) => {
+                self.error = Some(e);
+                mca_core::Control::Stop
+            }
+        }
+    }
 }
 
 /// A summary field by dotted name (`sample.n_automata` reaches into `sample`); Null when absent.
@@ -310,6 +432,7 @@ velocity_m_s = 0.5
             parallel_runs: 2,
             threads_per_run: 1,
             progress: false,
+            checkpoint_every: None,
         };
         let first = run_sweep(&base, &runs, &dir, &opts).unwrap();
         assert!(first.iter().all(|r| r.complete().is_some()));
@@ -360,6 +483,7 @@ velocity_m_s = 0.5
             parallel_runs: 1,
             threads_per_run: 1,
             progress: false,
+            checkpoint_every: None,
         };
         let run = |seed: u64| RunSpec {
             id: "c20".into(),

@@ -26,7 +26,7 @@ use crate::boundary::uniaxial::{TOP, UniaxialCompression};
 use crate::error::{CoreError, check};
 use crate::material::Material;
 use crate::observe::{Control, DiagramRow, Observer, Progress};
-use crate::simulation::{EngineParams, Simulation};
+use crate::simulation::{EngineParams, Simulation, SimulationSnapshot};
 use crate::step::StageTimers;
 
 /// Knobs of a compression run. Defaults: [`CompressionScene::default`].
@@ -304,6 +304,29 @@ impl<'s> CompressionRun<'s> {
 
     /// Runs to a stop criterion, a cancel from the observer, or a non-finite state.
     pub fn run(self, observer: &mut dyn Observer) -> RunReport {
+        self.run_from(LoopProgress::default(), observer)
+    }
+
+    /// Continues the run from a checkpoint an observer was given ([`Observer::checkpoint`]) by
+    /// an earlier run of the same scene, to the same result as if that run had not stopped: the
+    /// same diagram rows and summary (apart from the wall-clock fields, which add up the time of
+    /// both parts). The observer sees only the rows after the checkpoint; the earlier ones are
+    /// [`RunCheckpoint::rows`]. Refused ([`CoreError::CheckpointMismatch`]) when the checkpoint
+    /// belongs to another sample or time step.
+    pub fn resume(
+        mut self,
+        checkpoint: RunCheckpoint,
+        observer: &mut dyn Observer,
+    ) -> Result<RunReport, CoreError> {
+        let RunCheckpoint {
+            simulation,
+            progress,
+        } = checkpoint;
+        self.sim.restore(simulation)?;
+        Ok(self.run_from(progress, observer))
+    }
+
+    fn run_from(self, progress: LoopProgress, observer: &mut dyn Observer) -> RunReport {
         let CompressionRun {
             sample,
             material,
@@ -333,17 +356,21 @@ impl<'s> CompressionRun<'s> {
         } else {
             ((steps_to_max / 1000.0) as u64).max(1)
         };
-        let mut rows: Vec<DiagramRow> =
-            Vec::with_capacity((steps_to_max as u64 / row_every + 16).min(1 << 20) as usize);
+        let LoopProgress {
+            mut rows,
+            mut peak,
+            mut first_break,
+            mut last_strain,
+            mut last_stress,
+            wall_s: wall_before,
+        } = progress;
+        let expected_rows = (steps_to_max as u64 / row_every + 16).min(1 << 20) as usize;
+        rows.reserve(expected_rows.saturating_sub(rows.len()));
 
         let start = Instant::now();
-        let mut peak = (0.0f64, 0.0f64);
-        let mut first_break = f64::NAN;
         let mut stop = StopReason::MaxSteps;
         let mut error = None;
-        let mut last_strain = 0.0;
-        let mut last_stress = 0.0;
-        for _ in 0..scene.max_steps {
+        while sim.steps() < scene.max_steps {
             if let Err(e) = sim.step().and_then(|()| sim.check_energy_balance()) {
                 error = Some(e);
                 stop = StopReason::NonFinite;
@@ -410,7 +437,7 @@ impl<'s> CompressionRun<'s> {
                         stress_pa: stress,
                         peak_stress_pa: peak.0,
                         broken_pairs: sim.broken_pairs(),
-                        wall_s: start.elapsed().as_secs_f64(),
+                        wall_s: wall_before + start.elapsed().as_secs_f64(),
                     };
                     if observer.progress(&p, sim.state()) == Control::Stop {
                         stop = StopReason::Cancelled;
@@ -418,10 +445,28 @@ impl<'s> CompressionRun<'s> {
                     }
                 }
             }
+            // after every stop check: a checkpoint is always of a run that goes on
+            if observer.checkpoint_due(n) {
+                let checkpoint = RunCheckpoint {
+                    simulation: sim.snapshot(),
+                    progress: LoopProgress {
+                        rows: rows.clone(),
+                        peak,
+                        first_break,
+                        last_strain,
+                        last_stress,
+                        wall_s: wall_before + start.elapsed().as_secs_f64(),
+                    },
+                };
+                if observer.checkpoint(&checkpoint) == Control::Stop {
+                    stop = StopReason::Cancelled;
+                    break;
+                }
+            }
         }
         let peak_passed = matches!(stop, StopReason::StressDrop | StopReason::PastPeak)
             || (peak.0 > 0.0 && last_stress <= (1.0 - PEAK_PASSED_FALL) * peak.0);
-        let wall = start.elapsed().as_secs_f64();
+        let wall = wall_before + start.elapsed().as_secs_f64();
         observer.finished(sim.state());
 
         let eps_ref = if first_break.is_nan() {
@@ -507,6 +552,67 @@ impl<'s> CompressionRun<'s> {
             complete,
             error,
             timers: *sim.timers(),
+        }
+    }
+}
+
+/// Everything a compression run needs to continue exactly where it was: the simulation's
+/// evolving part and the loop's record (the diagram so far, the peak, the first break). Given to
+/// [`Observer::checkpoint`] after a completed step, continued by [`CompressionRun::resume`].
+/// With the `serde` feature it serialises (every float as its exact bits in a binary format), so
+/// a caller can store it and continue in another process.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RunCheckpoint {
+    simulation: SimulationSnapshot,
+    progress: LoopProgress,
+}
+
+impl RunCheckpoint {
+    /// The steps completed.
+    pub fn steps(&self) -> u64 {
+        self.simulation.steps()
+    }
+
+    /// The loading-diagram rows recorded so far.
+    pub fn rows(&self) -> &[DiagramRow] {
+        &self.progress.rows
+    }
+
+    /// The wall time spent so far, s (every part of a resumed run added up).
+    pub fn wall_s(&self) -> f64 {
+        self.progress.wall_s
+    }
+
+    /// The state after the last completed step.
+    pub fn state(&self) -> &crate::state::State {
+        self.simulation.state()
+    }
+}
+
+/// The loop's record of a run between two steps: what the stop criteria and the summary read.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct LoopProgress {
+    rows: Vec<DiagramRow>,
+    /// (stress, strain) of the peak so far.
+    peak: (f64, f64),
+    /// Strain at the first broken pair (NaN before).
+    first_break: f64,
+    last_strain: f64,
+    last_stress: f64,
+    wall_s: f64,
+}
+
+impl Default for LoopProgress {
+    fn default() -> Self {
+        LoopProgress {
+            rows: Vec::new(),
+            peak: (0.0, 0.0),
+            first_break: f64::NAN,
+            last_strain: 0.0,
+            last_stress: 0.0,
+            wall_s: 0.0,
         }
     }
 }

@@ -32,6 +32,10 @@ pub enum CoreError {
     /// The sample cannot be simulated (no automata, inconsistent pair list, ...).
     #[error("sample: {reason}")]
     BadSample { reason: String },
+    /// A checkpoint does not belong to the run it was asked to continue (another sample,
+    /// material, time step or scene).
+    #[error("checkpoint: {reason}")]
+    CheckpointMismatch { reason: String },
     /// The rayon pool could not be built.
     #[error("engine.threads = {threads}: could not build the thread pool: {reason}")]
     ThreadPool { threads: usize, reason: String },
@@ -141,7 +145,8 @@ impl CoreError {
             | CoreError::BadSample { .. }
             | CoreError::PoissonRatioUnstable { .. }
             | CoreError::LoadingTooFast { .. }
-            | CoreError::RampTooLong { .. } => ErrorKind::Input,
+            | CoreError::RampTooLong { .. }
+            | CoreError::CheckpointMismatch { .. } => ErrorKind::Input,
             CoreError::ThreadPool { .. }
             | CoreError::NonFinite { .. }
             | CoreError::EnergyRunaway { .. }

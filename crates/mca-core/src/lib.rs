@@ -77,7 +77,8 @@ pub mod timestep;
 mod workspace;
 
 pub use compression::{
-    CompressionScene, RunReport, StopReason, Summary, default_ramp_time_s, run_compression,
+    CompressionScene, RunCheckpoint, RunReport, StopReason, Summary, default_ramp_time_s,
+    run_compression,
 };
 pub use error::{CoreError, ErrorKind};
 pub use fracture::Fracture;
@@ -85,7 +86,9 @@ pub use law::RotationLawKind;
 pub use material::Material;
 pub use observe::{Control, DiagramRow, NoObserver, Observer, Progress, Recorder};
 pub use quasistatic::{StaticMethod, StaticOperator, StaticParams, StaticReport, solve_modulus};
-pub use simulation::{Energy, EngineParams, InteractionModel, Numerics, Simulation};
+pub use simulation::{
+    Energy, EngineParams, InteractionModel, Numerics, Simulation, SimulationSnapshot,
+};
 pub use state::{PairState, State};
 pub use step::{Predictor, StageTimers};
 pub use surface::SurfaceRule;

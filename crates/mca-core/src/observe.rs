@@ -3,10 +3,12 @@
 //!
 //! Owns: the row and progress records and the [`Observer`] trait. Knows nothing about files.
 
+use crate::compression::RunCheckpoint;
 use crate::state::State;
 
 /// One row of the loading diagram.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct DiagramRow {
     pub step: u64,
     pub time_s: f64,
@@ -58,6 +60,19 @@ pub trait Observer {
     /// ([`Control::Stop`]), snapshots at exact step counts, wall-clock log lines. It sees the
     /// state only: nothing it does changes the run, which stays reproducible.
     fn after_step(&mut self, _step: u64, _state: &State) -> Control {
+        Control::Continue
+    }
+    /// Whether to be given a checkpoint of the run after `step` ([`Observer::checkpoint`]). Asked
+    /// after every step that did not stop the run: keep it cheap (a modulo, a clock read).
+    /// Default: never.
+    fn checkpoint_due(&mut self, _step: u64) -> bool {
+        false
+    }
+    /// A checkpoint of the run after a completed step, when [`Observer::checkpoint_due`] said so:
+    /// what [`CompressionRun::resume`](crate::compression::CompressionRun::resume) needs to
+    /// continue it to the same result. Storing it is the observer's business; return
+    /// [`Control::Stop`] to stop the run (e.g. when it cannot be stored).
+    fn checkpoint(&mut self, _checkpoint: &RunCheckpoint) -> Control {
         Control::Continue
     }
     /// The final state, once, after the run stopped for any reason.

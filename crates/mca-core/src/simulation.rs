@@ -207,12 +207,41 @@ pub const ENERGY_RUNAWAY_FACTOR: f64 = 2.0;
 
 /// Energies after the last step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Energy {
     /// Kinetic energy (translation + rotation), J.
     pub kinetic_j: f64,
     /// Work done against the internal forces since the start, J: the stored elastic energy of a
     /// conservative elastic sample (plus what broken pairs took with them after fracture).
     pub internal_work_j: f64,
+}
+
+/// The evolving part of a [`Simulation`] between two steps: the state, the energy account, the
+/// clock and the counters. Restored into a simulation built from the same sample, material and
+/// engine parameters ([`Simulation::restore`]), it continues bit-identically to the simulation
+/// it was taken from: the step reads nothing else that changes (the boundary condition is a
+/// function of time, the workspace holds nothing between steps), and every value is kept as its
+/// exact bits. The stage timers are not part of it: they measure the machine, not the run.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SimulationSnapshot {
+    state: State,
+    energy: Energy,
+    time_s: f64,
+    steps: u64,
+    broken: usize,
+    dt_s: f64,
+}
+
+impl SimulationSnapshot {
+    /// The steps completed when the snapshot was taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    pub fn state(&self) -> &State {
+        &self.state
+    }
 }
 
 /// A running simulation.
@@ -363,6 +392,76 @@ impl Simulation {
                 automaton: a,
             });
         }
+        Ok(())
+    }
+
+    /// The evolving part of the simulation now, to continue from later ([`Simulation::restore`]).
+    pub fn snapshot(&self) -> SimulationSnapshot {
+        SimulationSnapshot {
+            state: self.state.clone(),
+            energy: self.energy,
+            time_s: self.time_s,
+            steps: self.steps,
+            broken: self.broken,
+            dt_s: self.constants.dt,
+        }
+    }
+
+    /// Continues from `snapshot`: afterwards the simulation steps exactly as the one the snapshot
+    /// was taken from. Refused ([`CoreError::CheckpointMismatch`]) unless the snapshot comes from
+    /// a simulation of the same sample (the same automata, pairs, masses, volumes, areas,
+    /// strengths and boundary groups) with the same time step, so that a snapshot of another
+    /// run cannot be continued as if it were this one.
+    pub fn restore(&mut self, snapshot: SimulationSnapshot) -> Result<(), CoreError> {
+        let mismatch = |what: &str| CoreError::CheckpointMismatch {
+            reason: format!("its {what} differ from this run's; it belongs to another run"),
+        };
+        if snapshot.dt_s.to_bits() != self.constants.dt.to_bits() {
+            return Err(CoreError::CheckpointMismatch {
+                reason: format!(
+                    "its time step {:e} s differs from this run's {:e} s; it belongs to another run",
+                    snapshot.dt_s, self.constants.dt
+                ),
+            });
+        }
+        let (new, old) = (&snapshot.state, &self.state);
+        if new.n_automata() != old.n_automata() || new.n_pairs() != old.n_pairs() {
+            return Err(CoreError::CheckpointMismatch {
+                reason: format!(
+                    "it has {} automata and {} pairs, this run {} and {}; it belongs to another run",
+                    new.n_automata(),
+                    new.n_pairs(),
+                    old.n_automata(),
+                    old.n_pairs()
+                ),
+            });
+        }
+        let (na, oa) = (&new.automata, &old.automata);
+        let (np, op) = (&new.pairs, &old.pairs);
+        if np.first != op.first
+            || np.second != op.second
+            || np.offsets != op.offsets
+            || np.site_pairs != op.site_pairs
+        {
+            return Err(mismatch("pairs"));
+        }
+        if na.mass != oa.mass
+            || na.inertia != oa.inertia
+            || na.volume != oa.volume
+            || na.strength != oa.strength
+            || na.group != oa.group
+            || np.area != op.area
+            || new.divisor != old.divisor
+            || new.radius.to_bits() != old.radius.to_bits()
+            || new.surface_rule != old.surface_rule
+        {
+            return Err(mismatch("automaton or pair constants"));
+        }
+        self.state = snapshot.state;
+        self.energy = snapshot.energy;
+        self.time_s = snapshot.time_s;
+        self.steps = snapshot.steps;
+        self.broken = snapshot.broken;
         Ok(())
     }
 

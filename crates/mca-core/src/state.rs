@@ -18,6 +18,7 @@ use crate::surface::{SurfaceRule, divisors_and_areas};
 
 /// Where a pair stands with respect to fracture and contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[repr(u8)]
 pub enum PairState {
     /// Bonded: carries tension, compression, shear and moment.
@@ -29,7 +30,8 @@ pub enum PairState {
 }
 
 /// Per-automaton arrays.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Automata {
     pub position: Vec<[f64; 3]>,
     pub velocity: Vec<[f64; 3]>,
@@ -56,7 +58,8 @@ pub struct Automata {
 }
 
 /// Per-pair arrays. `first[p] < second[p]`; n points from first to second.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Pairs {
     pub first: Vec<u32>,
     pub second: Vec<u32>,
@@ -83,7 +86,8 @@ pub struct Pairs {
 }
 
 /// The whole state plus the constants every stage needs.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct State {
     pub automata: Automata,
     pub pairs: Pairs,

@@ -1,5 +1,6 @@
-//! `mca run [SCENE.toml] [--set KEY=VALUE ...] [--out DIR] [--json] [--threads N] [--vtk EVERY]`:
-//! a uniaxial compression run of a scene.
+//! `mca run [SCENE.toml] [--set KEY=VALUE ...] [--out DIR] [--json] [--threads N] [--vtk EVERY]
+//! [--dump EVERY] [--checkpoint-every STEPS|TIME]` and `mca run --restart DIR`: a uniaxial
+//! compression run of a scene, and its continuation from a checkpoint.
 //!
 //! Everything is validated (sample, material, engine, loading) before the output directory
 //! is touched, so bad input writes nothing. During the run the loading diagram is streamed
@@ -19,12 +20,15 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use mca_core::{Control, DiagramRow, Observer, Progress, RunReport, State, StopReason};
+use mca_core::{
+    Control, DiagramRow, Observer, Progress, RunCheckpoint, RunReport, State, StopReason,
+};
 use mca_lattice::Sample;
 
 use crate::error::input_error;
 use crate::job::{Job, QUASI_STATIC_KINETIC_RATIO};
 use crate::output::atomic::write_atomic;
+use crate::output::checkpoint::{self, CHECKPOINT_FILE, Checkpoint, CheckpointEvery, OutputMarks};
 use crate::output::diagram;
 use crate::output::dump::LammpsDump;
 use crate::output::run_dir::{RunDir, VTK_DIR};
@@ -65,6 +69,17 @@ pub struct RunArgs {
     /// the end (overrides output.dump_every_steps).
     #[arg(long, value_name = "EVERY")]
     pub dump: Option<u64>,
+    /// Write a checkpoint (DIR/checkpoint.mca) every STEPS steps (`20000`) or every TIME of
+    /// wall clock (`10min`, `1h`), and on SIGTERM or Ctrl-C, so that `--restart DIR` continues a
+    /// killed run to the result it would have had. The previous checkpoint stays whole until
+    /// the new one is written.
+    #[arg(long, value_name = "STEPS|TIME")]
+    pub checkpoint_every: Option<String>,
+    /// Continue the run in DIR from its checkpoint, bit-identical to a run never stopped (the
+    /// scene is the checkpoint's; --threads may change, results do not). Without a checkpoint
+    /// yet, DIR's scene.toml runs from the start; a complete run is left as it is.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "sets", "out", "vtk", "dump"])]
+    pub restart: Option<PathBuf>,
 }
 
 /// The flags of `mca modulus`: those of `mca run` without the frames (a static solve has no
@@ -85,12 +100,22 @@ pub fn execute_modulus(args: ModulusArgs) -> Result<()> {
         common: args.common,
         vtk: None,
         dump: None,
+        checkpoint_every: None,
+        restart: None,
     };
     execute_with(args, true)
 }
 
 /// `mca run`, or `mca modulus` when `force_static` (the scene's solver becomes "static").
 pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
+    let every = args
+        .checkpoint_every
+        .as_deref()
+        .map(CheckpointEvery::parse)
+        .transpose()?;
+    if let Some(dir) = &args.restart {
+        return restart(&args, dir, every);
+    }
     let mut scene = Scene::load(args.common.scene.as_deref())?;
     scene.apply_sets(&args.common.sets)?;
     if let Some(t) = args.common.threads {
@@ -106,18 +131,82 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
         scene.apply_sets(&["run.solver=static".to_string()])?;
     }
     let job = Job::prepare(scene)?;
+    execute_job(&args, &args.common.out, &job, every, None)
+}
+
+/// `mca run --restart DIR`: continue from DIR's checkpoint, or run DIR's scene from the start
+/// when it has none yet; a complete run is left alone.
+fn restart(args: &RunArgs, dir: &Path, every: Option<CheckpointEvery>) -> Result<()> {
+    let summary_path = dir.join("summary.json");
+    if let Some(summary) = crate::sweep::read_result(&summary_path)
+        && summary.complete
+    {
+        crate::outln!(
+            "{}: the run is complete (summary.json); nothing to continue",
+            dir.display()
+        );
+        return Ok(());
+    }
+    let with_threads = |mut scene: Scene| -> Result<Scene> {
+        if let Some(t) = args.common.threads {
+            scene.apply_sets(&[format!("engine.threads={t}")])?;
+        }
+        Ok(scene)
+    };
+    let checkpoint_path = dir.join(CHECKPOINT_FILE);
+    if checkpoint_path.exists() {
+        let checkpoint = checkpoint::read(&checkpoint_path)?;
+        let scene = Scene::parse(&checkpoint.scene_toml, checkpoint.scene_source.clone())?;
+        let job = Job::prepare(with_threads(scene)?)?;
+        let every = every.or(Some(checkpoint.every));
+        return execute_job(args, dir, &job, every, Some(checkpoint));
+    }
+    let scene_path = dir.join("scene.toml");
+    if !scene_path.is_file() {
+        return Err(input_error(format!(
+            "--restart {}: no {CHECKPOINT_FILE} and no scene.toml there: not the directory of an \
+             mca run",
+            dir.display()
+        )));
+    }
+    eprintln!(
+        "--restart {}: no checkpoint written yet; running its scene.toml from the start",
+        dir.display()
+    );
+    let job = Job::prepare(with_threads(Scene::load(Some(&scene_path))?)?)?;
+    execute_job(args, dir, &job, every, None)
+}
+
+/// Runs `job` into `out`: the static solve, or the explicit run (continued from `resume` when
+/// given), with checkpoints at `every`.
+fn execute_job(
+    args: &RunArgs,
+    out: &Path,
+    job: &Job,
+    every: Option<CheckpointEvery>,
+    resume: Option<Checkpoint>,
+) -> Result<()> {
     if job.resolved.solver == Solver::Static {
         if job.resolved.vtk_every_steps > 0 || job.resolved.dump_every_steps > 0 {
             return Err(input_error(
                 "output.vtk_every_steps / --vtk and output.dump_every_steps / --dump: the static solver has no time steps to snapshot; use run.solver = \"explicit\"",
             ));
         }
-        return execute_static(&args, &job);
+        if every.is_some() {
+            return Err(input_error(
+                "--checkpoint-every: the static solver has no time steps to checkpoint (a solve \
+                 takes seconds); use run.solver = \"explicit\" or leave the flag out",
+            ));
+        }
+        return execute_static(args, out, job);
     }
     let run = job.compression()?;
 
     // validated: from here on, files are written
-    let dir = prepare_out(&args.common.out, &job)?;
+    let dir = match &resume {
+        None => prepare_out(out, job)?,
+        Some(_) => RunDir::reopen(out)?,
+    };
     let out = dir.path().to_path_buf();
 
     let cancel = Arc::new(AtomicBool::new(false));
@@ -134,7 +223,18 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
         &job.resolved,
         run.steps_to_max_strain(),
         cancel,
+        resume.as_ref(),
     )?;
+    if let Some(every) = every {
+        observer.checkpoints = Some(Checkpoints {
+            every,
+            path: out.join(CHECKPOINT_FILE),
+            scene_source: job.scene.source.clone(),
+            scene_toml: toml::to_string(&job.resolved_scene()).unwrap_or_default(),
+            last: Instant::now(),
+            written: 0,
+        });
+    }
     observer.log.line(&format!(
         "mca {} run of {}: {} automata, {} pairs, {} thread(s), dt {:.3e} s, about {:.3e} steps to \
          loading.max_strain = {}",
@@ -147,8 +247,23 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
         run.steps_to_max_strain(),
         job.resolved.loading.max_strain
     ));
-    observer.initial_frame(run.simulation().state());
-    let report = run.run(&mut observer);
+    let report = match resume {
+        Some(checkpoint) => {
+            observer.log.line(&format!(
+                "restarted from {} at step {} ({} diagram rows, {:.1} s of wall time before)",
+                out.join(CHECKPOINT_FILE).display(),
+                checkpoint.run.steps(),
+                checkpoint.run.rows().len(),
+                checkpoint.run.wall_s()
+            ));
+            run.resume(checkpoint.run, &mut observer)
+                .map_err(crate::error::core_error)?
+        }
+        None => {
+            observer.initial_frame(run.simulation().state());
+            run.run(&mut observer)
+        }
+    };
     // a write error stops the run and is reported after the summary (which records the rows
     // that made it to disk) has been written
     let output_error = observer.finish(&report).err();
@@ -168,6 +283,19 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
     let text = summary.to_json_text()?;
     write_atomic(&out.join("summary.json"), text.as_bytes())
         .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
+    let checkpoint_path = out.join(CHECKPOINT_FILE);
+    let checkpointed =
+        observer.checkpoints.as_ref().is_some_and(|c| c.written > 0) || checkpoint_path.exists();
+    if summary.complete {
+        // the complete summary supersedes it (and a checkpoint is the largest file of a run)
+        match std::fs::remove_file(&checkpoint_path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(anyhow::Error::new(e)
+                    .context(format!("removing {}", checkpoint_path.display())));
+            }
+            _ => {}
+        }
+    }
     if let Some(e) = output_error {
         return Err(e.context(format!(
             "the run stopped on a write error at step {}; summary marked incomplete in {}",
@@ -193,6 +321,13 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
             "{e}; the diagram up to that step is in {} (summary marked incomplete)",
             out.join("diagram.csv").display()
         )),
+        (None, StopReason::Cancelled) if checkpointed => Err(anyhow::anyhow!(
+            "interrupted at step {}; what was computed is in {} (summary marked incomplete); \
+             `mca run --restart {}` continues it from its checkpoint",
+            report.summary.steps,
+            out.display(),
+            out.display()
+        )),
         (None, StopReason::Cancelled) => Err(anyhow::anyhow!(
             "interrupted at step {}; what was computed is in {} (summary marked incomplete)",
             report.summary.steps,
@@ -204,9 +339,9 @@ pub fn execute_with(args: RunArgs, force_static: bool) -> Result<()> {
 
 /// The static path: validate, solve, write `scene.toml` and `summary.json` (no diagram: there
 /// is no loading history), print.
-fn execute_static(args: &RunArgs, job: &Job) -> Result<()> {
+fn execute_static(args: &RunArgs, out: &Path, job: &Job) -> Result<()> {
     job.validate()?;
-    let dir = prepare_out(&args.common.out, job)?;
+    let dir = prepare_out(out, job)?;
     let out = dir.path();
     let report = job.solve_static();
     let summary = job.static_summary(&report);
@@ -295,6 +430,21 @@ struct RunObserver {
     started: Instant,
     last_log: Instant,
     last_tick: Instant,
+    /// Where and how often checkpoints are written; None: never.
+    checkpoints: Option<Checkpoints>,
+}
+
+/// The checkpoint cadence of a run and its bookkeeping.
+struct Checkpoints {
+    every: CheckpointEvery,
+    path: PathBuf,
+    /// Where the scene came from, kept through restarts.
+    scene_source: String,
+    /// The resolved scene (TOML) a restart runs again.
+    scene_toml: String,
+    /// When the last checkpoint was written (or the run started).
+    last: Instant,
+    written: usize,
 }
 
 /// How often a batch log line is written (stderr not a terminal, and log.txt always).
@@ -309,6 +459,7 @@ impl RunObserver {
         resolved: &ResolvedRun,
         steps_to_max_strain: f64,
         cancel: Arc<AtomicBool>,
+        resume: Option<&Checkpoint>,
     ) -> Result<Self> {
         let csv_path = out.join("diagram.csv");
         let file =
@@ -316,6 +467,14 @@ impl RunObserver {
         let mut csv = BufWriter::new(file);
         writeln!(csv, "{}", diagram::HEADER)
             .with_context(|| format!("writing {}", csv_path.display()))?;
+        // a restart writes the diagram again from the checkpoint's rows: the killed run may
+        // have written rows past the checkpoint, which the continued run writes once more
+        let resumed_rows = resume.map_or(&[][..], |c| c.run.rows());
+        for r in resumed_rows {
+            writeln!(csv, "{}", diagram::row(r))
+                .with_context(|| format!("writing {}", csv_path.display()))?;
+        }
+        let marks = resume.map(|c| c.marks.clone()).unwrap_or_default();
         let terminal = std::io::stderr().is_terminal();
         let bar = if terminal {
             let bar = ProgressBar::new(steps_to_max_strain.clamp(1.0, u64::MAX as f64) as u64);
@@ -332,16 +491,20 @@ impl RunObserver {
         } else {
             ProgressBar::hidden()
         };
-        let log = RunLog::create(&out.join("log.txt"), !terminal)?;
+        let log = RunLog::open(&out.join("log.txt"), !terminal, resume.is_some())?;
         let dump = if resolved.dump_every_steps > 0 {
             let path = out.join("dump.lammpstrj");
-            Some(
-                LammpsDump::create(&path)
-                    .with_context(|| format!("creating {}", path.display()))?,
-            )
+            let opened = match marks.dump_bytes {
+                Some(len) if resume.is_some() => LammpsDump::reopen(&path, len),
+                _ => LammpsDump::create(&path),
+            };
+            Some(opened.with_context(|| format!("opening {}", path.display()))?)
         } else {
             None
         };
+        if let Some(c) = resume {
+            remove_frames_after(&out.join(VTK_DIR), c.run.steps())?;
+        }
         let now = Instant::now();
         Ok(RunObserver {
             csv,
@@ -353,23 +516,60 @@ impl RunObserver {
             vtk_dir: out.join(VTK_DIR),
             dump_every: resolved.dump_every_steps,
             dump,
-            last_dump_step: None,
-            vtk_frames: Vec::new(),
+            last_dump_step: marks.last_dump_step,
+            vtk_frames: marks.vtk_frames,
             reference_positions: sample.positions.clone(),
             lines: (0..sample.pairs.len())
                 .map(|p| [sample.pairs.first[p], sample.pairs.second[p]])
                 .collect(),
-            rows: 0,
-            last_row: None,
-            last_time_s: 0.0,
+            rows: resumed_rows.len(),
+            last_row: resumed_rows.last().copied(),
+            last_time_s: marks.last_time_s,
             io_error: None,
             out: out.to_path_buf(),
             n_automata: sample.len(),
-            steps: 0,
+            steps: resume.map_or(0, |c| c.run.steps()),
             started: now,
             last_log: now,
             last_tick: now,
+            checkpoints: None,
         })
+    }
+
+    /// Writes a checkpoint of `run` with the writers' marks, after flushing them so the marks
+    /// describe what is on disk.
+    fn write_checkpoint(&mut self, run: &RunCheckpoint) -> Result<()> {
+        self.csv
+            .flush()
+            .with_context(|| format!("writing {}", self.csv_path.display()))?;
+        let dump_bytes = match self.dump.as_mut() {
+            Some(d) => {
+                let path = d.path().display().to_string();
+                Some(d.flushed_len().with_context(|| format!("writing {path}"))?)
+            }
+            None => None,
+        };
+        let marks = OutputMarks {
+            vtk_frames: self.vtk_frames.clone(),
+            dump_bytes,
+            last_dump_step: self.last_dump_step,
+            last_time_s: self.last_time_s,
+        };
+        let Some(c) = self.checkpoints.as_mut() else {
+            return Ok(());
+        };
+        debug_assert_eq!(self.rows, run.rows().len(), "the CSV holds the run's rows");
+        checkpoint::write(
+            &c.path,
+            &c.scene_source,
+            &c.scene_toml,
+            c.every,
+            &marks,
+            run,
+        )?;
+        c.written += 1;
+        c.last = Instant::now();
+        Ok(())
     }
 
     fn snapshot(&mut self, name: String, time_s: f64, state: &State) {
@@ -514,7 +714,39 @@ impl Observer for RunObserver {
             self.last_log = now;
             self.log_line(step);
         }
-        if self.cancel.load(Ordering::SeqCst) || self.io_error.is_some() {
+        if self.io_error.is_some() {
+            return Control::Stop;
+        }
+        // with checkpoints, a stop request is answered by a last checkpoint, then the stop
+        // ([`Observer::checkpoint_due`] sees the request after this step's stop checks)
+        if self.cancel.load(Ordering::SeqCst) && self.checkpoints.is_none() {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+
+    fn checkpoint_due(&mut self, step: u64) -> bool {
+        let Some(c) = &self.checkpoints else {
+            return false;
+        };
+        self.cancel.load(Ordering::SeqCst)
+            || match c.every {
+                CheckpointEvery::Steps(n) => step.is_multiple_of(n),
+                CheckpointEvery::Wall(d) => c.last.elapsed() >= d,
+            }
+    }
+
+    fn checkpoint(&mut self, run: &RunCheckpoint) -> Control {
+        if let Err(e) = self.write_checkpoint(run) {
+            self.io_error.get_or_insert(e);
+            return Control::Stop;
+        }
+        if self.cancel.load(Ordering::SeqCst) {
+            self.log.line(&format!(
+                "stop requested: checkpoint written at step {}",
+                run.steps()
+            ));
             Control::Stop
         } else {
             Control::Continue
@@ -542,8 +774,15 @@ struct RunLog {
 }
 
 impl RunLog {
-    fn create(path: &Path, to_stderr: bool) -> Result<RunLog> {
-        let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    /// Opens the log: a new one, or the existing one continued (`append`, for a restart).
+    fn open(path: &Path, to_stderr: bool, append: bool) -> Result<RunLog> {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .write(true)
+            .append(append)
+            .truncate(!append)
+            .open(path)
+            .with_context(|| format!("opening {}", path.display()))?;
         Ok(RunLog {
             file: BufWriter::new(file),
             path: path.to_path_buf(),
@@ -563,6 +802,30 @@ impl RunLog {
                 Some(anyhow::Error::new(e).context(format!("writing {}", self.path.display())));
         }
     }
+}
+
+/// Removes the VTK frames a killed run wrote after `step` (and its final frame): the continued
+/// run writes them again, and run.pvd lists only the frames up to the checkpoint until then.
+fn remove_frames_after(vtk_dir: &Path, step: u64) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(vtk_dir) else {
+        return Ok(());
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let stale = match name
+            .strip_prefix("frame_")
+            .and_then(|n| n.strip_suffix(".vtu"))
+        {
+            Some("final") => true,
+            Some(n) => n.parse::<u64>().is_ok_and(|s| s > step),
+            None => false,
+        };
+        if stale {
+            std::fs::remove_file(entry.path())
+                .with_context(|| format!("removing {}", entry.path().display()))?;
+        }
+    }
+    Ok(())
 }
 
 fn print_summary(report: &RunReport, complete: bool, out: &Path) {

@@ -30,6 +30,7 @@ use serde::Deserialize;
 
 use crate::error::input_error;
 use crate::output::atomic::write_atomic;
+use crate::output::checkpoint::CheckpointEvery;
 use crate::scene::Scene;
 use crate::sweep::{
     RunSpec, SweepOptions, SweepResult, csv_cell, read_result, result_path, run_sweep,
@@ -57,6 +58,11 @@ pub struct SweepArgs {
     /// Runs at the same time (default: all cores).
     #[arg(long)]
     pub parallel: Option<usize>,
+    /// Checkpoint each explicit run every STEPS steps or TIME of wall clock (as `mca run
+    /// --checkpoint-every`), so that a sweep (or an array task) killed in a long run continues
+    /// that run where it was when started again.
+    #[arg(long, value_name = "STEPS|TIME")]
+    pub checkpoint_every: Option<String>,
 }
 
 /// The summary fields of the aggregate when the sweep file names none.
@@ -371,6 +377,11 @@ fn validate_all(sweep: &Sweep) -> Result<()> {
 pub fn execute(args: SweepArgs) -> Result<()> {
     let sweep = Sweep::load(&args.sweep)?;
     let shard = shard_of(args.shard.as_deref())?;
+    let checkpoint_every = args
+        .checkpoint_every
+        .as_deref()
+        .map(CheckpointEvery::parse)
+        .transpose()?;
     validate_all(&sweep)?;
     if let Some(shards) = args.emit_slurm {
         return emit_slurm(&args, &sweep, shards);
@@ -385,6 +396,7 @@ pub fn execute(args: SweepArgs) -> Result<()> {
         parallel_runs: args.parallel.unwrap_or(cores).max(1),
         threads_per_run: 1,
         progress: true,
+        checkpoint_every,
     };
     let runs = match shard {
         Some((i, n)) => sweep.shard(i, n),
@@ -532,8 +544,16 @@ fn emit_slurm(args: &SweepArgs, sweep: &Sweep, shards: usize) -> Result<()> {
          #SBATCH --cpus-per-task=1\n\
          #SBATCH --output={out}/slurm/shard-%a.log\n\
          # one array task per shard: mca takes its shard from SLURM_ARRAY_TASK_ID / _COUNT\n\
-         exec {mca} sweep {sweep_file} --out {out} --parallel 1\n",
+         exec {mca} sweep {sweep_file} --out {out} --parallel 1{checkpoints}\n",
         last = shards - 1,
+        // a task killed by its time limit and resubmitted continues its run
+        checkpoints = match args.checkpoint_every.as_deref() {
+            Some(e) => format!(
+                " --checkpoint-every {}",
+                CheckpointEvery::parse(e)?.as_flag()
+            ),
+            None => String::new(),
+        },
         mca = mca.display(),
         sweep_file = sweep_file.display(),
         out = out.display(),

@@ -8,7 +8,7 @@
 //! boundary group + 1 (1 free, then the loading layers). SI units throughout.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use mca_core::State;
@@ -30,6 +30,25 @@ impl LammpsDump {
             file: BufWriter::new(File::create(path)?),
             path: path.to_path_buf(),
         })
+    }
+
+    /// Reopens the dump of a restarted run, cut back to its first `len` bytes (the frames the
+    /// checkpoint knew of; a killed run may have written more, which the continued run writes
+    /// again).
+    pub fn reopen(path: &Path, len: u64) -> std::io::Result<LammpsDump> {
+        let mut file = std::fs::OpenOptions::new().write(true).open(path)?;
+        file.set_len(len)?;
+        file.seek(SeekFrom::End(0))?;
+        Ok(LammpsDump {
+            file: BufWriter::new(file),
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Flushes and returns the file's length: what a checkpoint records.
+    pub fn flushed_len(&mut self) -> std::io::Result<u64> {
+        self.file.flush()?;
+        self.file.get_mut().stream_position()
     }
 
     pub fn path(&self) -> &Path {

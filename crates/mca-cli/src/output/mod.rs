@@ -3,6 +3,7 @@
 //! directory that holds them (one writer at a time).
 
 pub mod atomic;
+pub mod checkpoint;
 pub mod diagram;
 pub mod dump;
 pub mod run_dir;

@@ -12,6 +12,9 @@
 //!   that whatever happens next (kill -9, power loss, full disk) the directory never holds a
 //!   summary that claims to be complete for data it does not describe. The run replaces it
 //!   atomically at the end.
+//! - A restart (`mca run --restart DIR`) takes the lock the same way but keeps the run's files:
+//!   it brings them back to its checkpoint (the diagram rewritten from the checkpoint's rows,
+//!   the LAMMPS dump cut to its recorded length, later VTK frames removed) and goes on.
 
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -30,6 +33,7 @@ pub const RUN_FILES: &[&str] = &[
     "log.txt",
     "run.pvd",
     "dump.lammpstrj",
+    crate::output::checkpoint::CHECKPOINT_FILE,
 ];
 
 /// The subdirectory of VTK frames.
@@ -49,6 +53,32 @@ impl RunDir {
     /// Creates `path` if needed, takes its lock, removes an earlier run's outputs and writes
     /// the "running" placeholder summary. Refuses (exit 2) when another run holds the lock.
     pub fn claim(path: &Path) -> Result<RunDir> {
+        let dir = RunDir::lock(path)?;
+        dir.remove_earlier_outputs()?;
+        dir.write_placeholder()?;
+        Ok(dir)
+    }
+
+    /// Takes the directory of a run to be continued from its checkpoint: its lock, and the
+    /// "running" placeholder summary; the files of the run are kept for the restart to bring
+    /// back to the checkpoint (only leftover temporaries go).
+    pub fn reopen(path: &Path) -> Result<RunDir> {
+        let dir = RunDir::lock(path)?;
+        remove_temporaries(&dir.path)?;
+        remove_temporaries(&dir.path.join(VTK_DIR))?;
+        dir.write_placeholder()?;
+        Ok(dir)
+    }
+
+    fn write_placeholder(&self) -> Result<()> {
+        write_atomic(
+            &self.path.join("summary.json"),
+            running_placeholder().as_bytes(),
+        )
+        .with_context(|| format!("writing {}", self.path.join("summary.json").display()))
+    }
+
+    fn lock(path: &Path) -> Result<RunDir> {
         std::fs::create_dir_all(path).map_err(|e| {
             input_error(format!(
                 "--out {}: cannot create directory: {e}",
@@ -90,17 +120,10 @@ impl RunDir {
                 )
             })
             .with_context(|| format!("writing {}", lock_path.display()))?;
-        let dir = RunDir {
+        Ok(RunDir {
             path: path.to_path_buf(),
             _lock: lock,
-        };
-        dir.remove_earlier_outputs()?;
-        write_atomic(
-            &dir.path.join("summary.json"),
-            running_placeholder().as_bytes(),
-        )
-        .with_context(|| format!("writing {}", dir.path.join("summary.json").display()))?;
-        Ok(dir)
+        })
     }
 
     pub fn path(&self) -> &Path {

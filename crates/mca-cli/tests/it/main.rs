@@ -5,6 +5,7 @@ mod common;
 mod extremes;
 mod fit_cli;
 mod modulus_cli;
+mod restart;
 mod robustness;
 mod run_cli;
 mod sample_cli;

@@ -161,14 +161,106 @@ fn emit_slurm_writes_an_array_and_a_dependent_aggregate() {
         out.to_str().unwrap(),
         "--emit-slurm",
         "3",
+        "--checkpoint-every",
+        "10min",
     ]));
     let array = std::fs::read_to_string(out.join("slurm/array.sbatch")).unwrap();
     assert!(array.contains("#SBATCH --array=0-2"), "{array}");
+    // a resubmitted task continues its run from the checkpoint
+    assert!(
+        array.contains("--parallel 1 --checkpoint-every 600s\n"),
+        "{array}"
+    );
     let submit = std::fs::read_to_string(out.join("slurm/submit.sh")).unwrap();
     assert!(submit.contains("--dependency=afterany:"), "{submit}");
     assert!(
         !out.join("runs").read_dir().unwrap().any(|_| true),
         "nothing ran"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A sweep with checkpoints killed with SIGKILL in the middle of a run: started again, it
+/// continues that run from its checkpoint (it says so) and aggregates to the rows of a sweep
+/// that was never stopped, byte for byte.
+#[test]
+fn a_killed_sweep_continues_its_run_from_the_checkpoint() {
+    let dir = temp_dir("killed");
+    // two fracture runs of about a second each, one after the other
+    let text = r#"
+[scene.sample]
+diameter_m = 1e-6
+base = 6
+height = 9
+[scene.material]
+young_modulus_pa = 80e9
+poisson_ratio = 0.3
+density_kg_m3 = 6000
+strength_pa = 2e9
+[scene.loading]
+max_strain = 0.06
+velocity_m_s = 1
+[scene.engine]
+friction = 0
+[grid]
+"sample.porosity" = [0.2]
+"sample.seed" = [1, 2]
+"#;
+    let file = write_sweep(&dir, text);
+    let (whole, killed) = (dir.join("whole"), dir.join("killed"));
+    let sweep = |out: &Path| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_mca"));
+        c.args(["sweep", file.to_str().unwrap(), "--out"])
+            .arg(out)
+            .args(["--parallel", "1", "--checkpoint-every", "100"]);
+        c
+    };
+    ok(&sweep(&whole).output().unwrap());
+    let mut child = sweep(&killed)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    let has_checkpoint = || {
+        std::fs::read_dir(killed.join("runs")).is_ok_and(|d| {
+            d.flatten()
+                .any(|e| e.file_name().to_string_lossy().ends_with(".checkpoint.mca"))
+        })
+    };
+    while !has_checkpoint() {
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(60),
+            "no checkpoint was written"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let o = sweep(&killed).output().unwrap();
+    ok(&o);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("continuing from its checkpoint at step"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let a = std::fs::read_to_string(whole.join("aggregate.csv")).unwrap();
+    let b = std::fs::read_to_string(killed.join("aggregate.csv")).unwrap();
+    assert_eq!(a.lines().count(), 3, "{a}");
+    assert_eq!(a, b, "the same data rows, byte for byte");
+    let diagrams = |d: &Path| {
+        let mut files: Vec<_> = std::fs::read_dir(d.join("runs"))
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".csv"))
+            .map(|e| (e.file_name(), std::fs::read(e.path()).unwrap()))
+            .collect();
+        files.sort();
+        files
+    };
+    assert_eq!(diagrams(&whole).len(), 2);
+    assert!(diagrams(&whole) == diagrams(&killed), "the diagrams differ");
+    assert!(!has_checkpoint(), "complete runs keep no checkpoint");
     std::fs::remove_dir_all(&dir).unwrap();
 }

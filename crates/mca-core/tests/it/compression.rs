@@ -252,3 +252,127 @@ fn a_run_cut_before_its_peak_is_flagged() {
     assert!(full.summary.peak_passed);
     assert!(full.summary.strength_pa > 2.0 * cut.summary.strength_pa);
 }
+
+/// Takes a checkpoint at each of `at` (steps) and keeps every row, like a CLI that stores
+/// checkpoints would.
+#[derive(Default)]
+struct Checkpointer {
+    at: Vec<u64>,
+    taken: Vec<mca_core::RunCheckpoint>,
+    rows: Vec<mca_core::DiagramRow>,
+}
+
+impl mca_core::Observer for Checkpointer {
+    fn row(&mut self, row: &mca_core::DiagramRow) {
+        self.rows.push(*row);
+    }
+    fn checkpoint_due(&mut self, step: u64) -> bool {
+        self.at.contains(&step)
+    }
+    fn checkpoint(&mut self, checkpoint: &mca_core::RunCheckpoint) -> mca_core::Control {
+        self.taken.push(checkpoint.clone());
+        mca_core::Control::Continue
+    }
+}
+
+/// The summary without what measures the machine (wall time and the rate from it).
+fn machine_free(s: &mca_core::Summary) -> mca_core::Summary {
+    mca_core::Summary {
+        wall_s: 0.0,
+        automaton_steps_per_s: 0.0,
+        ..s.clone()
+    }
+}
+
+/// A run continued from a checkpoint ends exactly as the run that was not stopped: the same
+/// rows (the checkpoint's and the new ones) and the same summary, bit for bit, whether the
+/// checkpoint was taken in the elastic part, after the first break or past the peak. Exact
+/// equality is the requirement: a restart may not change a result at all.
+#[test]
+fn a_resumed_run_is_bit_identical_to_the_uninterrupted_one() {
+    let material = Material::zro2(2.0e9);
+    let sample = fcc(4.0, 6.0, 0.3, 2);
+    let scene = CompressionScene {
+        velocity_m_s: 2.0,
+        max_strain: 0.08,
+        row_every_steps: 7,
+        progress_every_steps: 50,
+        ..CompressionScene::default()
+    };
+    let engine = EngineParams::default();
+    let new_run = || CompressionRun::new(&sample, &material, &engine, &scene).unwrap();
+    let mut plain = Recorder::default();
+    let reference = new_run().run(&mut plain);
+    assert!(reference.complete, "{:?}", reference.error);
+    let steps = reference.summary.steps;
+    let first_break_step = plain
+        .rows
+        .iter()
+        .find(|r| r.broken_pairs > 0)
+        .expect("the run fractures")
+        .step;
+    // an odd step between rows, one just after the first break, one late
+    let at = vec![steps / 5 + 3, first_break_step + 1, steps - 2];
+    let mut taker = Checkpointer {
+        at: at.clone(),
+        ..Checkpointer::default()
+    };
+    let with_checkpoints = new_run().run(&mut taker);
+    assert_eq!(taker.rows, plain.rows, "taking checkpoints changed the run");
+    assert_eq!(taker.taken.len(), at.len());
+    for checkpoint in taker.taken {
+        assert!(at.contains(&checkpoint.steps()));
+        let mut rows = checkpoint.rows().to_vec();
+        let mut rest = Recorder::default();
+        let resumed = new_run().resume(checkpoint, &mut rest).unwrap();
+        rows.extend(rest.rows);
+        assert_eq!(rows, plain.rows);
+        assert_eq!(resumed.stop, reference.stop);
+        assert_eq!(
+            machine_free(&resumed.summary),
+            machine_free(&reference.summary)
+        );
+    }
+    assert_eq!(
+        machine_free(&with_checkpoints.summary),
+        machine_free(&reference.summary)
+    );
+}
+
+/// A checkpoint is continued only by a run of the same sample and time step.
+#[test]
+fn a_checkpoint_of_another_run_is_refused() {
+    let material = Material::zro2(2.0e9);
+    let scene = CompressionScene::default();
+    let engine = EngineParams::default();
+    let sample = fcc(3.0, 4.0, 0.2, 1);
+    let mut taker = Checkpointer {
+        at: vec![5],
+        ..Checkpointer::default()
+    };
+    let mut short = scene;
+    short.max_steps = 6;
+    CompressionRun::new(&sample, &material, &engine, &short)
+        .unwrap()
+        .run(&mut taker);
+    let checkpoint = taker.taken.pop().expect("a checkpoint at step 5");
+    let other_seed = fcc(3.0, 4.0, 0.2, 2);
+    let e = CompressionRun::new(&other_seed, &material, &engine, &scene)
+        .unwrap()
+        .resume(checkpoint.clone(), &mut NoObserver)
+        .unwrap_err();
+    assert!(matches!(e, CoreError::CheckpointMismatch { .. }), "{e}");
+    assert_eq!(e.kind(), mca_core::ErrorKind::Input);
+    let finer = EngineParams {
+        numerics: Numerics {
+            dt_factor: 0.4,
+            ..Numerics::default()
+        },
+        ..engine
+    };
+    let e = CompressionRun::new(&sample, &material, &finer, &scene)
+        .unwrap()
+        .resume(checkpoint, &mut NoObserver)
+        .unwrap_err();
+    assert!(e.to_string().contains("time step"), "{e}");
+}

@@ -40,6 +40,11 @@ pub const TINY: &[&str] = &[
 /// Starts, in the background, a default-scene run into `out` that takes minutes (a base-8
 /// brick loaded slowly, with the step cap raised), for tests that stop or race it.
 pub fn spawn_long_run(out: &std::path::Path) -> std::process::Child {
+    spawn_long_run_with(out, &[])
+}
+
+/// [`spawn_long_run`] with more flags.
+pub fn spawn_long_run_with(out: &std::path::Path, extra: &[&str]) -> std::process::Child {
     Command::new(env!("CARGO_BIN_EXE_mca"))
         .args([
             "run",
@@ -56,6 +61,7 @@ pub fn spawn_long_run(out: &std::path::Path) -> std::process::Child {
             "--set",
             "loading.max_steps=100000000",
         ])
+        .args(extra)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
