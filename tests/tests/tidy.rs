@@ -1,8 +1,9 @@
 //! Repository tidy checks, run by `cargo test` (in the style of rust-analyzer's `tidy.rs`).
 //!
 //! The layer rule: mca crates depend on each other in one direction only,
-//! `mca-percolation` < `mca-lattice` < `mca-core` < `mca-cli` < `xtask`, with `mca-fit`
-//! standing alone beside them (used by `mca-cli` and `xtask`). A crate may depend only on
+//! `mca-percolation` < `mca-lattice` < `mca-core` < `mca-cli` < `xtask` and `mca-py` (the
+//! Python package), with `mca-fit` standing alone beside them (used by `mca-cli`, `xtask` and
+//! `mca-py`). A crate may depend only on
 //! crates of a strictly lower layer.
 
 use std::path::{Path, PathBuf};
@@ -24,6 +25,13 @@ fn allowed_mca_dependencies(krate: &str) -> Option<&'static [&'static str]> {
         "mca-core" => &["mca-lattice", "mca-percolation"],
         "mca-cli" => &["mca-core", "mca-lattice", "mca-percolation", "mca-fit"],
         "xtask" => &[
+            "mca-cli",
+            "mca-core",
+            "mca-lattice",
+            "mca-percolation",
+            "mca-fit",
+        ],
+        "mca-py" => &[
             "mca-cli",
             "mca-core",
             "mca-lattice",
