@@ -15,7 +15,7 @@ use mca_cli::scene::Scene;
 use mca_cli::sweep::RunSpec;
 
 use crate::common;
-use crate::plot::{Figure, PALETTE, Series, save};
+use crate::replot::{self, Diagram, Diagrams};
 
 /// One model choice varied against the baseline.
 struct Variant {
@@ -288,42 +288,29 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         let Some(v) = variants.iter().find(|v| v.key == key) else {
             continue;
         };
-        let mut series = Vec::new();
-        for (k, &c) in porosities.iter().enumerate() {
-            if let Some(o) = outcome.get(&format!("{key}_c{:03}_s1", (c * 1000.0).round() as u32)) {
-                series.push(Series::polyline(
-                    format!("C = {:.0} %", 100.0 * c),
-                    o.diagram
-                        .iter()
-                        .map(|&(e, s)| (100.0 * e, s / 1e6))
-                        .collect(),
-                    PALETTE[k % PALETTE.len()],
-                ));
-            }
-        }
-        save(
-            &Figure {
+        let curves = porosities
+            .iter()
+            .filter_map(|&c| {
+                let o = outcome.get(&format!("{key}_c{:03}_s1", (c * 1000.0).round() as u32))?;
+                Some(Diagram::from_si(c, &o.diagram))
+            })
+            .collect();
+        replot::write(
+            out,
+            &format!("brittle_{key}"),
+            replot::source(&format!("brittle-study --preset {preset_name}")),
+            replot::PlotData::Diagrams(Diagrams {
                 title: format!("loading diagrams, seed 1: {}", v.label),
-                x_label: "strain ε (%)".into(),
-                y_label: "stress σ (MPa)".into(),
-                series,
-            },
-            &out.join(format!("brittle_{key}")),
+                curves,
+            }),
         )?;
         writeln!(md, "\n![{}](brittle_{key}.png)", v.label)?;
     }
     common::write_report(out, &md)?;
     if preset_name == "quick" {
         let docs = common::reports_dir();
-        std::fs::create_dir_all(docs.join("img"))?;
         let mut text = md.clone();
-        for key in PLOTTED {
-            let name = format!("brittle_{key}.png");
-            if out.join(&name).exists() {
-                std::fs::copy(out.join(&name), docs.join("img").join(&name))?;
-                text = text.replace(&format!("]({name})"), &format!("](img/{name})"));
-            }
-        }
+        replot::publish(out, |name| name.to_string(), &mut text)?;
         std::fs::write(docs.join("brittle-diagrams.md"), text)?;
         eprintln!("wrote docs/reports/brittle-diagrams.md");
     }

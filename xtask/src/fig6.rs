@@ -11,9 +11,11 @@ use anyhow::{Context, Result};
 use mca_cli::job::Job;
 use mca_cli::output::snapshot::write_state_vtu;
 use mca_core::{Control, Observer, PairState, Progress, State};
+use serde::{Deserialize, Serialize};
 
 use crate::common::{self, Preset};
-use crate::plot::{Figure, PALETTE, Series, save};
+use crate::plot::{Figure, PALETTE, Series};
+use crate::replot;
 
 /// Writes the first-crack state once, then lets the run go on.
 struct FirstCrack<'a> {
@@ -52,7 +54,8 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
         md,
         "| C | first break at strain (%) | broken pairs at the end | stop | files |\n| --- | --- | --- | --- | --- |"
     )?;
-    for (k, &c) in preset.porosities.iter().enumerate() {
+    let mut pictures = Vec::new();
+    for &c in &preset.porosities {
         let size = preset.size_for(c);
         let mut scene = base.clone();
         scene.apply_sets(&[
@@ -99,41 +102,81 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
             &lines,
         )?;
         let um = 1e6;
-        let broken: Vec<(f64, f64, f64)> = (0..end.n_pairs())
+        let broken: Vec<(f64, f64)> = (0..end.n_pairs())
             .filter(|&p| end.pairs.state[p] != PairState::Bonded)
             .map(|p| {
                 let (a, b) = (end.pairs.first[p] as usize, end.pairs.second[p] as usize);
                 let m =
                     [0, 2].map(|k| 0.5 * (sample.positions[a][k] + sample.positions[b][k]) * um);
-                (m[0], m[1], 0.0)
+                (replot::rounded(m[0]), replot::rounded(m[1]))
             })
             .collect();
         let n_broken = broken.len();
-        save(
-            &Figure {
-                title: format!(
-                    "broken pairs after the peak, C = {:.0} % (x–z projection)",
-                    100.0 * c
-                ),
-                x_label: "x (µm)".into(),
-                y_label: "z (µm)".into(),
-                series: vec![Series::markers(
-                    format!("{n_broken} unlinked pairs"),
-                    broken,
-                    PALETTE[k % PALETTE.len()],
-                )],
-            },
-            &out.join(format!("{tag}_cracks")),
-        )?;
+        pictures.push(Picture {
+            porosity: c,
+            broken,
+        });
         writeln!(
             md,
-            "| {c:.2} | {} | {n_broken} | {:?} | `{tag}_first_crack.vtu`, `{tag}_after_peak.vtu`, ![]({tag}_cracks.png) |",
+            "| {c:.2} | {} | {n_broken} | {:?} | `{tag}_first_crack.vtu`, `{tag}_after_peak.vtu`, ![](fig6_{tag}_cracks.png) |",
             observer
                 .at_strain
                 .map_or("no break".into(), |s| format!("{:.3}", 100.0 * s)),
             report.stop,
         )?;
     }
+    replot::write(
+        out,
+        "fig6",
+        replot::source(&format!("reproduce-fig6 --preset {preset_name}")),
+        replot::PlotData::Cracks(PlotData {
+            preset: preset_name.into(),
+            pictures,
+        }),
+    )?;
     common::write_report(out, &md)?;
     Ok(())
+}
+
+/// What Figs. 5–6 plot: per porosity, the midpoints of the pairs broken after the peak.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlotData {
+    pub preset: String,
+    pub pictures: Vec<Picture>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Picture {
+    pub porosity: f64,
+    /// (x, z) in µm of each broken pair's midpoint in the reference configuration.
+    pub broken: Vec<(f64, f64)>,
+}
+
+/// One picture per porosity, suffix `_c<percent>_cracks`.
+pub fn figures(data: &PlotData) -> Vec<(String, Figure)> {
+    data.pictures
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let fig = Figure {
+                title: format!(
+                    "broken pairs after the peak, C = {:.0} % (x–z projection)",
+                    100.0 * p.porosity
+                ),
+                x_label: "x (µm)".into(),
+                y_label: "z (µm)".into(),
+                series: vec![Series::markers(
+                    format!("{} unlinked pairs", p.broken.len()),
+                    p.broken.iter().map(|&(x, z)| (x, z, 0.0)).collect(),
+                    PALETTE[k % PALETTE.len()],
+                )],
+            };
+            (
+                format!("_c{:02}_cracks", (100.0 * p.porosity).round() as u32),
+                fig,
+            )
+        })
+        .collect()
 }

@@ -9,14 +9,14 @@ use anyhow::Result;
 use mca_cli::job::RunSummary;
 
 use crate::common::{self, Preset};
-use crate::plot::{Figure, PALETTE, Series, save};
+use crate::replot::{self, Diagram, Diagrams};
 
 pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
     let (preset, preset_path) = Preset::load("fig8", preset_name)?;
     std::fs::create_dir_all(out)?;
     let (results, wall) = common::sweep(&preset, out, parallel, &[])?;
     common::write_runs_csv(&out.join("data.csv"), &results)?;
-    let mut series = Vec::new();
+    let mut curves = Vec::new();
     let mut md = String::new();
     writeln!(md, "# Fig. 8 reproduction: loading diagrams\n")?;
     writeln!(
@@ -38,7 +38,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         .filter_map(|r| Some((r.run_id.as_str(), r.complete()?)))
         .collect();
     sorted.sort_by(|a, b| a.1.porosity.total_cmp(&b.1.porosity));
-    for (k, &(id, r)) in sorted.iter().enumerate() {
+    for &(id, r) in &sorted {
         let diagram = common::read_diagram(out, id)?;
         let to_half = common::strain_to_half_peak(&diagram)
             .map_or("never".to_string(), |d| format!("{:.3}", 100.0 * d));
@@ -58,20 +58,16 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             r.broken_pairs(),
             r.stop_reason
         )?;
-        series.push(Series::polyline(
-            format!("C = {:.0} %", 100.0 * c),
-            rows,
-            PALETTE[k % PALETTE.len()],
-        ));
+        curves.push(Diagram::from_si(c, &diagram));
     }
-    save(
-        &Figure {
+    replot::write(
+        out,
+        "fig8",
+        replot::source(&format!("reproduce-fig8 --preset {preset_name}")),
+        replot::PlotData::Diagrams(Diagrams {
             title: format!("Fig. 8: loading diagrams ({preset_name} preset)"),
-            x_label: "strain ε (%)".into(),
-            y_label: "stress σ (MPa)".into(),
-            series,
-        },
-        &out.join("fig8"),
+            curves,
+        }),
     )?;
     writeln!(md, "\n![Fig. 8](fig8.png)")?;
     common::write_report(out, &md)?;

@@ -9,22 +9,44 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use mca_cli::job::RunSummary;
 use mca_cli::sweep::SweepResult;
 use mca_fit::{FitOptions, FitReport, Law, LawKind, Model, fit_change_point};
+use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use crate::common::{self, Preset};
-use crate::plot::{Figure, PALETTE, Series, save};
+use crate::plot::{Figure, PALETTE, Series};
+use crate::replot;
 
 /// One fitted law of a figure: the law, its porosity range and the paper's parameters.
 pub struct LawFit {
     pub key: &'static str,
-    pub label: &'static str,
+    /// The law's name; its labels add the range (`label`, `range_text`).
+    pub name: &'static str,
     pub kind: LawKind,
     pub range: (f64, f64),
     pub paper: &'static [(&'static str, f64)],
+}
+
+impl LawFit {
+    /// The law with the porosity range it is fitted over: "Eq. 15, C ≤ 0.5".
+    pub fn label(&self) -> String {
+        format!("{}, {}", self.name, range_text(self.range))
+    }
+}
+
+/// A porosity range as the labels print it: "C ≤ 0.5", "0.2–0.65", "all C" (a range that
+/// reaches C = 1).
+pub fn range_text((lo, hi): (f64, f64)) -> String {
+    if lo <= 0.0 && hi >= 1.0 {
+        "all C".into()
+    } else if lo <= 0.0 {
+        format!("C ≤ {hi}")
+    } else {
+        format!("{lo}–{hi}")
+    }
 }
 
 /// What a porosity figure plots.
@@ -48,21 +70,21 @@ pub const FIG9: FigureSpec = FigureSpec {
     laws: &[
         LawFit {
             key: "power_c_le_0.5",
-            label: "Eq. 15, C ≤ 0.5",
+            name: "Eq. 15",
             kind: LawKind::Power,
             range: (0.0, 0.5),
             paper: &[("Cmax", 0.7213), ("m", 1.9026)],
         },
         LawFit {
             key: "exp_c_le_0.2",
-            label: "exponential, C ≤ 0.2",
+            name: "exponential",
             kind: LawKind::Exp,
             range: (0.0, 0.2),
             paper: &[("m", 3.0872)],
         },
         LawFit {
             key: "shifted_power_0.2_0.65",
-            label: "Eq. 16, 0.2–0.65",
+            name: "Eq. 16",
             kind: LawKind::ShiftedPower,
             range: (0.2, 0.65),
             paper: &[("EP", 0.9472), ("Cmax", 0.6761), ("m", 1.6292)],
@@ -79,21 +101,21 @@ pub const FIG10: FigureSpec = FigureSpec {
     laws: &[
         LawFit {
             key: "power_all",
-            label: "Eq. 15, all C",
+            name: "Eq. 15",
             kind: LawKind::Power,
             range: (0.0, 1.0),
             paper: &[("Cmax", 0.7277), ("m", 1.9156)],
         },
         LawFit {
             key: "shifted_power_0.2_0.65",
-            label: "Eq. 16, 0.2–0.65",
+            name: "Eq. 16",
             kind: LawKind::ShiftedPower,
             range: (0.2, 0.65),
             paper: &[("EP", 0.9522), ("Cmax", 0.6528), ("m", 1.5161)],
         },
         LawFit {
             key: "eq17_c_le_0.25",
-            label: "Eq. 17, C ≤ 0.25",
+            name: "Eq. 17",
             kind: LawKind::Eq17,
             range: (0.0, 0.25),
             paper: &[
@@ -139,7 +161,6 @@ pub fn run(
     let (results, wall) = common::sweep(&preset, out, parallel, &[format!("run.solver={solver}")])?;
     common::write_runs_csv(&out.join("data.csv"), &results)?;
     let points = common::relative_by_porosity(&results, spec.field);
-    let max_c = points.iter().map(|p| p.0).fold(0.0, f64::max);
 
     let mut fits = Vec::new();
     let mut fit_failures = Vec::new();
@@ -147,7 +168,7 @@ pub fn run(
         match common::fit_law(law.kind, &points, law.range.0, law.range.1, true) {
             Ok(f) => fits.push(Some(f)),
             Err(e) => {
-                fit_failures.push(format!("{}: {e:#}", law.label));
+                fit_failures.push(format!("{}: {e:#}", law.label()));
                 fits.push(None);
             }
         }
@@ -195,59 +216,20 @@ pub fn run(
     });
     std::fs::write(out.join("fits.json"), serde_json::to_string_pretty(&json)?)?;
 
-    let ln = |v: f64| v.ln();
-    let mut series = vec![Series::markers(
-        "MCA (mean ± sd over seeds)",
-        points
+    let data = PlotData {
+        figure: spec.figure.into(),
+        preset: preset_name.into(),
+        points: points.clone(),
+        fits: fits
             .iter()
-            .map(|p| {
-                (
-                    p.0,
-                    ln(p.1),
-                    if p.1 > p.2 {
-                        ln(p.1) - ln(p.1 - p.2)
-                    } else {
-                        0.0
-                    },
-                )
-            })
+            .map(|f| f.as_ref().map(|f| f.params.clone()))
             .collect(),
-        PALETTE[0],
-    )];
-    for (k, (law, fit)) in spec.laws.iter().zip(&fits).enumerate() {
-        if let Some(f) = fit {
-            let (kind, p) = (law.kind, f.params.clone());
-            let hi = law.range.1.min(max_c);
-            series.push(Series::curve(
-                format!("{} fit", law.label),
-                move |c| ln(Law::normalised(kind).value(c, &p)),
-                law.range.0,
-                hi,
-                PALETTE[1 + k % 5],
-            ));
-        }
-    }
-    let first = &spec.laws[0];
-    let paper: Vec<f64> = first.paper.iter().map(|p| p.1).collect();
-    let kind = first.kind;
-    series.push(
-        Series::curve(
-            format!("paper {}", first.label),
-            move |c| ln(Law::normalised(kind).value(c, &paper)),
-            0.0,
-            max_c,
-            PALETTE[4],
-        )
-        .dashed(),
-    );
-    save(
-        &Figure {
-            title: format!("{} ({preset_name} preset)", spec.title),
-            x_label: "porosity C".into(),
-            y_label: format!("ln({})", spec.symbol),
-            series,
-        },
-        &out.join(spec.figure),
+    };
+    replot::write(
+        out,
+        spec.figure,
+        replot::source(&format!("reproduce-{} --preset {preset_name}", spec.figure)),
+        replot::PlotData::Porosity(data),
     )?;
 
     let mut md = String::new();
@@ -282,7 +264,7 @@ pub fn run(
         "| parameter | paper | ours ± stderr | ratio |\n| --- | --- | --- | --- |"
     )?;
     for (law, fit) in spec.laws.iter().zip(&fits) {
-        writeln!(md, "| **{}** | | | |", law.label)?;
+        writeln!(md, "| **{}** | | | |", law.label())?;
         match fit {
             Some(f) => md.push_str(&common::table_rows(f, law.paper)),
             None => md.push_str("| (fit failed, see fits.json) | | | |\n"),
@@ -301,7 +283,11 @@ pub fn run(
     writeln!(
         md,
         "\n## Points\n\nBeside the paper's {} curve (Cmax {}, m {}); the deviation is ours over the paper's.\n\n| C | {} mean | sd | n | paper {} | deviation |\n| --- | --- | --- | --- | --- | --- |",
-        spec.laws[0].label, paper_curve[0], paper_curve[1], spec.symbol, spec.laws[0].label
+        spec.laws[0].label(),
+        paper_curve[0],
+        paper_curve[1],
+        spec.symbol,
+        spec.laws[0].label()
     )?;
     for p in &points {
         let paper = Law::normalised(spec.laws[0].kind).value(p.0, &paper_curve);
@@ -323,7 +309,8 @@ pub fn run(
         writeln!(
             md,
             "\n## Local slope\n\nd ln({})/dC between neighbouring porosities (the difference of the mean logarithms over ΔC; the error is the standard error of the two means, propagated), beside the paper's {}, whose slope is −m/(Cmax − C). A change of law at a percolation threshold would show as a step in this slope.\n\n| C (midpoint) | slope | ± | paper |\n| --- | --- | --- | --- |",
-            spec.symbol, spec.laws[0].label
+            spec.symbol,
+            spec.laws[0].label()
         )?;
         let (cmax, m) = (paper_curve[0], paper_curve[1]);
         for &(c, slope, err) in &slopes {
@@ -333,26 +320,6 @@ pub fn run(
                 -m / (cmax - c)
             )?;
         }
-        let max_mid = slopes.iter().map(|s| s.0).fold(0.0, f64::max);
-        save(
-            &Figure {
-                title: format!("{}: local slope ({preset_name} preset)", spec.title),
-                x_label: "porosity C".into(),
-                y_label: format!("d ln({})/dC", spec.symbol),
-                series: vec![
-                    Series::markers("MCA (± standard error)", slopes.clone(), PALETTE[0]),
-                    Series::curve(
-                        format!("paper {}", spec.laws[0].label),
-                        move |c| -m / (cmax - c),
-                        0.0,
-                        max_mid,
-                        PALETTE[4],
-                    )
-                    .dashed(),
-                ],
-            },
-            &out.join(format!("{}_slope", spec.figure)),
-        )?;
         writeln!(md, "\n![local slope]({}_slope.png)", spec.figure)?;
     }
     md.push_str(&crate::percolation_table(&results));
@@ -406,25 +373,139 @@ fn peak_table(results: &[SweepResult]) -> String {
     s
 }
 
-/// Copies a paper-preset report and its pictures into docs/reports/ (as `<figure>-<preset>.md`, pictures in
-/// docs/reports/img/), so that the paper-protocol results are part of the documentation.
+/// Copies a paper-preset report, its pictures and their data into docs/reports/ (as
+/// `<figure>-<preset>.md`, pictures `<preset>_<name>` in docs/reports/img/, data in
+/// docs/reports/data/), so that the paper-protocol results are part of the documentation.
 fn publish(out: &Path, figure: &str, preset: &str, md: &str) -> Result<()> {
     let docs = common::reports_dir();
-    let img = docs.join("img");
-    std::fs::create_dir_all(&img)?;
     let mut text = md.to_string();
-    for entry in std::fs::read_dir(out)? {
-        let name = entry?.file_name().to_string_lossy().into_owned();
-        if name.ends_with(".png") {
-            let target = format!("{preset}_{name}");
-            std::fs::copy(out.join(&name), img.join(&target))?;
-            text = text.replace(&format!("]({name})"), &format!("](img/{target})"));
-        }
-    }
+    replot::publish(out, |name| format!("{preset}_{name}"), &mut text)?;
     let command = format!("cargo xtask reproduce-{figure} --preset {preset}");
     let text = format!("<!-- generated by `{command}`; do not edit -->\n{text}");
     let path = docs.join(format!("{figure}-{preset}.md"));
     std::fs::write(&path, text)?;
     eprintln!("wrote {}", path.display());
     Ok(())
+}
+
+/// What a porosity figure plots: the relative values per porosity and the fitted laws.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlotData {
+    /// "fig9" or "fig10": which `FigureSpec` (quantity, laws, the paper's parameters).
+    pub figure: String,
+    pub preset: String,
+    /// (C, mean, sd, n) of the value relative to the solid brick of the same size.
+    pub points: Vec<(f64, f64, f64, usize)>,
+    /// The fitted parameters of each of the figure's laws, in the order of `FigureSpec::laws`
+    /// and of mca-fit's parameter names; None where the fit failed.
+    pub fits: Vec<Option<Vec<f64>>>,
+}
+
+pub fn spec_of(figure: &str) -> Result<&'static FigureSpec> {
+    [&FIG9, &FIG10]
+        .into_iter()
+        .find(|s| s.figure == figure)
+        .with_context(|| format!("no porosity figure `{figure}` (fig9, fig10)"))
+}
+
+/// The figure (ln of the relative value against C, with the fits and the paper's first law)
+/// and its local-slope figure (suffix `_slope`, when there are two porosities or more).
+pub fn figures(data: &PlotData) -> Result<Vec<(String, Figure)>> {
+    let spec = spec_of(&data.figure)?;
+    let preset = &data.preset;
+    let points = &data.points;
+    let max_c = points.iter().map(|p| p.0).fold(0.0, f64::max);
+    let ln = |v: f64| v.ln();
+    let mut series = vec![Series::markers(
+        "MCA (mean ± sd over seeds)",
+        points
+            .iter()
+            .map(|p| {
+                (
+                    p.0,
+                    ln(p.1),
+                    if p.1 > p.2 {
+                        ln(p.1) - ln(p.1 - p.2)
+                    } else {
+                        0.0
+                    },
+                )
+            })
+            .collect(),
+        PALETTE[0],
+    )];
+    for (k, (law, fit)) in spec.laws.iter().zip(&data.fits).enumerate() {
+        if let Some(p) = fit {
+            let (kind, p) = (law.kind, p.clone());
+            // the label names the range the curve is drawn over: the fit range within the data
+            let drawn = (law.range.0, law.range.1.min(max_c));
+            let curve = Series::curve(
+                format!("{} fit, {}", law.name, range_text(drawn)),
+                move |c| ln(Law::normalised(kind).value(c, &p)),
+                drawn.0,
+                drawn.1,
+                PALETTE[1 + k % 3],
+            );
+            // the fits follow the same points, so they overlap where their ranges do: the
+            // first wide and underneath, the third dashed, and each keeps showing
+            series.push(match k {
+                0 => curve.width(2.5).layer(-1),
+                2 => curve.dashed(),
+                _ => curve,
+            });
+        }
+    }
+    let first = &spec.laws[0];
+    let paper: Vec<f64> = first.paper.iter().map(|p| p.1).collect();
+    let (cmax, m) = (paper[0], paper[1]);
+    let kind = first.kind;
+    // the paper's curve over all the data, beyond its own fit range (`first.range`)
+    let drawn = (0.0, max_c);
+    series.push(
+        Series::curve(
+            format!("paper {}, {}", first.name, range_text(drawn)),
+            move |c| ln(Law::normalised(kind).value(c, &paper)),
+            drawn.0,
+            drawn.1,
+            PALETTE[4],
+        )
+        .dotted()
+        .width(1.75),
+    );
+    let mut figures = vec![(
+        String::new(),
+        Figure {
+            title: format!("{} ({preset} preset)", spec.title),
+            x_label: "porosity C".into(),
+            y_label: format!("ln({})", spec.symbol),
+            series,
+        },
+    )];
+    let slopes = local_slopes(points);
+    if !slopes.is_empty() {
+        let max_mid = slopes.iter().map(|s| s.0).fold(0.0, f64::max);
+        let drawn = (0.0, max_mid);
+        figures.push((
+            "_slope".into(),
+            Figure {
+                title: format!("{}: local slope ({preset} preset)", spec.title),
+                x_label: "porosity C".into(),
+                y_label: format!("d ln({})/dC", spec.symbol),
+                series: vec![
+                    Series::markers("MCA (± standard error)", slopes, PALETTE[0]),
+                    Series::curve(
+                        format!("paper {}, {}", first.name, range_text(drawn)),
+                        move |c| -m / (cmax - c),
+                        drawn.0,
+                        drawn.1,
+                        PALETTE[4],
+                    )
+                    .dotted()
+                    .width(1.75),
+                ],
+            },
+        ));
+    }
+    Ok(figures)
 }

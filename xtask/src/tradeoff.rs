@@ -17,10 +17,12 @@ use anyhow::{Context, Result, bail};
 use mca_cli::job::RunSummary;
 use mca_cli::scene::Scene;
 use mca_cli::sweep::{RunSpec, SweepOptions, SweepResult, run_sweep};
-use serde::Deserialize;
+use plotters::style::BLACK;
+use serde::{Deserialize, Serialize};
 
 use crate::common;
-use crate::plot::{Figure, PALETTE, Series, save};
+use crate::plot::{Figure, Series, style_of};
+use crate::replot;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -380,8 +382,26 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
 
     let table = table_md(&rows);
     std::fs::write(out.join("table.md"), &table)?;
-    pareto(&rows, false, &out.join("tradeoff_e"), preset_name)?;
-    pareto(&rows, true, &out.join("tradeoff_strength"), preset_name)?;
+    let data = PlotData {
+        preset: preset_name.into(),
+        rows: rows
+            .iter()
+            .map(|r| PlotRow {
+                knob: r.knob.clone(),
+                option: r.label.clone(),
+                compared: r.compared,
+                e_err_max: r.e_err_max,
+                strength_err_max: r.s_err_max,
+                wall_s: Some(r.wall_s).filter(|w| w.is_finite()),
+            })
+            .collect(),
+    };
+    replot::write(
+        out,
+        "tradeoff",
+        replot::source(&format!("tradeoff --preset {preset_name}")),
+        replot::PlotData::Tradeoff(data),
+    )?;
 
     let mut md = String::new();
     writeln!(md, "## Measured trade-off (preset `{preset_name}`)\n")?;
@@ -450,11 +470,8 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
 
     if preset_name == "quick" {
         let root = common::workspace_root();
-        let img = root.join("docs/reports/img");
-        std::fs::create_dir_all(&img)?;
-        for name in ["tradeoff_e.png", "tradeoff_strength.png"] {
-            std::fs::copy(out.join(name), img.join(name))?;
-        }
+        let mut md = md.clone();
+        replot::publish(out, |name| name.to_string(), &mut md)?;
         let extremes = std::fs::read_to_string(root.join("docs/stability-extremes.md"))
             // one heading level down: it becomes a section of this page
             .map(|t| {
@@ -471,11 +488,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
             .unwrap_or_else(|_| {
                 "## Stability at the extremes\n\n(docs/stability-extremes.md is missing)\n".into()
             });
-        let doc = format!(
-            "{DOC_PREFACE}\n{}\n{}",
-            md.replace("](tradeoff_", "](img/tradeoff_"),
-            extremes
-        );
+        let doc = format!("{DOC_PREFACE}\n{}\n{}", md, extremes);
         std::fs::write(root.join("docs/reports/speed-accuracy.md"), doc)?;
         eprintln!("wrote docs/reports/speed-accuracy.md");
     }
@@ -590,36 +603,83 @@ fn recommendations(rows: &[Row]) -> String {
     s
 }
 
-fn pareto(rows: &[Row], strength: bool, stem: &Path, preset: &str) -> Result<()> {
+/// What the Pareto plots show: each configuration's maximum errors and cost.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlotData {
+    pub preset: String,
+    pub rows: Vec<PlotRow>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlotRow {
+    pub knob: String,
+    pub option: String,
+    /// Compared with a reference (false for the reference and a knob's own last option).
+    pub compared: bool,
+    /// Max errors over the samples, %; None where not computed.
+    pub e_err_max: Option<f64>,
+    pub strength_err_max: Option<f64>,
+    /// Wall time of the samples, s; None where a run failed.
+    pub wall_s: Option<f64>,
+}
+
+impl PlotRow {
+    /// Sample-size rows are compared with their own largest size, not the reference: they are
+    /// left off the Pareto front.
+    fn on_front(&self) -> bool {
+        !self.knob.starts_with("base size")
+    }
+}
+
+/// E_eff's plot (suffix `_e`) and the strength's (`_strength`).
+pub fn figures(data: &PlotData) -> Vec<(String, Figure)> {
+    vec![
+        ("_e".into(), pareto(data, false)),
+        ("_strength".into(), pareto(data, true)),
+    ]
+}
+
+/// Error against cost, one colour and marker per knob (no two knobs alike), with the Pareto
+/// front under the points.
+fn pareto(data: &PlotData, strength: bool) -> Figure {
     // log10 axes by hand: the error floor 1e-3 % keeps exact matches on the plot
-    let err = |r: &Row| if strength { r.s_err_max } else { r.e_err_max };
+    let err = |r: &PlotRow| {
+        if strength {
+            r.strength_err_max
+        } else {
+            r.e_err_max
+        }
+    };
+    let rows: Vec<&PlotRow> = data.rows.iter().filter(|r| r.compared).collect();
     let mut knobs: Vec<&str> = Vec::new();
-    for r in rows.iter().filter(|r| r.compared) {
+    for r in &rows {
         if !knobs.contains(&r.knob.as_str()) {
             knobs.push(&r.knob);
         }
     }
-    let point = |r: &Row| {
-        err(r)
-            .filter(|_| r.wall_s > 0.0 && r.wall_s.is_finite())
-            .map(|e| (r.wall_s.log10(), e.max(1e-3).log10(), 0.0))
+    let point = |r: &PlotRow| {
+        let wall = r.wall_s.filter(|w| *w > 0.0 && w.is_finite())?;
+        err(r).map(|e| (wall.log10(), e.max(1e-3).log10(), 0.0))
     };
     let mut series = Vec::new();
     for (k, knob) in knobs.iter().enumerate() {
         let pts: Vec<_> = rows
             .iter()
-            .filter(|r| r.compared && r.knob == *knob)
-            .filter_map(point)
+            .filter(|r| r.knob == *knob)
+            .filter_map(|r| point(r))
             .collect();
         if !pts.is_empty() {
-            series.push(Series::markers(*knob, pts, PALETTE[k % PALETTE.len()]));
+            let (color, marker) = style_of(k);
+            series.push(Series::markers(*knob, pts, color).shape(marker));
         }
     }
     // the Pareto front: no other configuration is both cheaper and more accurate
     let mut all: Vec<(f64, f64, f64)> = rows
         .iter()
-        .filter(|r| r.compared && r.compare_is_reference())
-        .filter_map(point)
+        .filter(|r| r.on_front())
+        .filter_map(|r| point(r))
         .collect();
     all.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut front = Vec::new();
@@ -631,30 +691,19 @@ fn pareto(rows: &[Row], strength: bool, stem: &Path, preset: &str) -> Result<()>
         }
     }
     if front.len() > 1 {
-        series.push(Series::polyline("Pareto front", front, PALETTE[5]).dashed());
+        // black: no knob's colour
+        series.push(
+            Series::polyline("Pareto front", front, BLACK)
+                .dashed()
+                .layer(-1),
+        );
     }
-    save(
-        &Figure {
-            title: format!(
-                "{} error against cost ({preset} preset)",
-                if strength { "strength" } else { "E_eff" }
-            ),
-            x_label: "log10(wall time of the 4 samples, s)".into(),
-            y_label: format!(
-                "log10(max {} error, %)",
-                if strength { "strength" } else { "E_eff" }
-            ),
-            series,
-        },
-        stem,
-    )
-}
-
-impl Row {
-    /// Sample-size rows are compared with their own largest size, not the reference: they are
-    /// left off the Pareto front.
-    fn compare_is_reference(&self) -> bool {
-        !self.knob.starts_with("base size")
+    let quantity = if strength { "strength" } else { "E_eff" };
+    Figure {
+        title: format!("{quantity} error against cost ({} preset)", data.preset),
+        x_label: "log10(wall time of the 4 samples, s)".into(),
+        y_label: format!("log10(max {quantity} error, %)"),
+        series,
     }
 }
 
