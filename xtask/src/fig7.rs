@@ -266,12 +266,16 @@ pub struct Group {
     pub points: Vec<(f64, f64)>,
 }
 
+/// The groups side by side at each base, 0.12 d apart, so that no group hides another where
+/// their deviations coincide (all of them near 0 at the larger bases).
 pub fn figure(data: &PlotData) -> Figure {
+    let n = data.groups.len() as f64;
     let series = data
         .groups
         .iter()
         .enumerate()
         .map(|(k, g)| {
+            let dodge = 0.12 * (k as f64 - 0.5 * (n - 1.0));
             let label = if g.porosity == 0.0 {
                 "solid: (E − E0)/E0".to_string()
             } else {
@@ -280,7 +284,7 @@ pub fn figure(data: &PlotData) -> Figure {
             let (color, marker) = style_of(k);
             Series::markers(
                 label,
-                g.points.iter().map(|&(b, y)| (b, y, 0.0)).collect(),
+                g.points.iter().map(|&(b, y)| (b + dodge, y, 0.0)).collect(),
                 color,
             )
             .shape(marker)
@@ -291,7 +295,7 @@ pub fn figure(data: &PlotData) -> Figure {
             "Fig. 7: deviation against base size ({} preset)",
             data.preset
         ),
-        x_label: "base a (d)".into(),
+        x_label: "base a (d); the porosities side by side at each base".into(),
         y_label: "deviation (%)".into(),
         series,
     }

@@ -39,8 +39,8 @@ const CAP_PT: f64 = 2.6;
 /// Marker radius.
 const MARKER_PT: f64 = 2.6;
 /// Tick labels per axis at most (plotters picks round steps below this).
-const X_TICKS: usize = 9;
-const Y_TICKS: usize = 8;
+const X_TICKS: usize = 10;
+const Y_TICKS: usize = 10;
 
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -426,7 +426,7 @@ impl Legend {
     fn new(n: usize, cols: usize, text_w: f64, text_h: f64, s: Scale) -> Legend {
         let cols = cols.clamp(1, n.max(1));
         let rows = n.div_ceil(cols);
-        let (pad, sample_w, gap, col_gap) = (s.px(5.0), s.px(20.0), s.px(5.0), s.px(12.0));
+        let (pad, sample_w, gap, col_gap) = (s.px(5.0), s.px(24.0), s.px(5.0), s.px(12.0));
         let row_gap = s.px(3.0);
         let row_h = text_h.max(s.px(2.0 * MARKER_PT)) + row_gap;
         let col_w = sample_w + gap + text_w;
@@ -777,10 +777,11 @@ fn draw_line<DB: DrawingBackend>(
     let style = color.stroke_width(s.w(width_pt));
     match stroke {
         Stroke::Solid => root.draw(&PathElement::new(pts, style)),
+        // dashes grow with the width, more slowly, so a short legend sample shows the pattern
         Stroke::Dashed => root.draw(&DashedPathElement::new(
             pts,
-            s.i(4.5 * width_pt.max(1.0)),
-            s.i(2.5 * width_pt.max(1.0)),
+            s.i(2.0 + 2.5 * width_pt),
+            s.i(1.0 + 1.2 * width_pt),
             style,
         )),
         Stroke::Dotted => root.draw(&DashedPathElement::new(

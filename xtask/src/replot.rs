@@ -251,6 +251,51 @@ pub fn run(data_dir: &Path, img_dir: &Path) -> Result<()> {
 mod tests {
     use super::*;
 
+    /// The published pictures that no data file draws, and why: each needs a run of more
+    /// than a few minutes to recover the data it plots.
+    const NOT_REDRAWN: &[(&str, &str)] = &[
+        (
+            "paper_fig7.png",
+            "each sample's modulus of the paper preset (189 static solves, 1158 s of runs, \
+             10 minutes on two cores) was never stored: `cargo xtask reproduce-fig7 --preset paper`",
+        ),
+        (
+            "brittle_base20mu0.png",
+            "the diagrams of four base-20 runs to fracture (an estimated 8 CPU minutes) were never \
+             stored: `cargo xtask brittle-study`",
+        ),
+    ];
+
+    /// Every data file in docs/reports/data/ parses and draws pictures that are published, and
+    /// every published picture is drawn by one (or is listed, with the reason, above).
+    #[test]
+    fn published_figures_and_their_data_match() {
+        let docs = common::reports_dir();
+        let mut drawn = std::collections::BTreeSet::new();
+        for (stem, path) in data_files(&docs.join("data")).unwrap() {
+            for (suffix, fig) in read(&path).unwrap().plot.figures().unwrap() {
+                assert!(!fig.series.is_empty(), "{stem}{suffix}: no series");
+                for ext in ["png", "svg"] {
+                    let name = format!("{stem}{suffix}.{ext}");
+                    assert!(
+                        docs.join("img").join(&name).exists(),
+                        "{name} not published"
+                    );
+                }
+                drawn.insert(format!("{stem}{suffix}.png"));
+            }
+        }
+        for entry in std::fs::read_dir(docs.join("img")).unwrap() {
+            let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+            if name.ends_with(".png") {
+                assert!(
+                    drawn.contains(&name) || NOT_REDRAWN.iter().any(|(n, _)| *n == name),
+                    "{name}: no data file in docs/reports/data draws it"
+                );
+            }
+        }
+    }
+
     #[test]
     fn plain_arrays_go_on_one_line() {
         let v = serde_json::json!({"a": [[1.5, 2], [3, 4]], "b": "x", "c": [], "d": [{"e": [1]}]});
