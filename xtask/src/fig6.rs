@@ -55,6 +55,7 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
         "| C | first break at strain (%) | broken pairs at the end | stop | files |\n| --- | --- | --- | --- | --- |"
     )?;
     let mut pictures = Vec::new();
+    let mut renders: Vec<String> = Vec::new();
     for &c in &preset.porosities {
         let size = preset.size_for(c);
         let mut scene = base.clone();
@@ -101,6 +102,31 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
             &sample.positions,
             &lines,
         )?;
+        let rendered = [
+            (format!("{tag}_first_crack.vtu"), "first crack"),
+            (format!("{tag}_after_peak.vtu"), "after the peak"),
+        ]
+        .map(|(vtu, when)| {
+            let png = format!("fig6_{}_3d.png", vtu.trim_end_matches(".vtu"));
+            let title = format!("C = {:.0} %, {when}", 100.0 * c);
+            render_3d(&out.join(&vtu), &out.join(&png), &title).map(|done| done.then_some(png))
+        });
+        let mut pictures_3d = Vec::new();
+        for r in rendered {
+            if let Some(png) = r? {
+                pictures_3d.push(png);
+            }
+        }
+        if !pictures_3d.is_empty() {
+            renders.push(format!(
+                "| {c:.2} | {} |",
+                pictures_3d
+                    .iter()
+                    .map(|p| format!("![]({p})"))
+                    .collect::<Vec<_>>()
+                    .join(" | ")
+            ));
+        }
         let um = 1e6;
         let broken: Vec<(f64, f64)> = (0..end.n_pairs())
             .filter(|&p| end.pairs.state[p] != PairState::Bonded)
@@ -125,6 +151,17 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
             report.stop,
         )?;
     }
+    if !renders.is_empty() {
+        writeln!(
+            md,
+            "\n3D views (ParaView, `xtask/paraview/render_cracks.py`): the automata in their initial \
+             places, faint grey, and the broken pairs as red tubes, at the first crack and after \
+             the peak.\n\n| C | first crack | after the peak |\n| --- | --- | --- |"
+        )?;
+        for row in &renders {
+            writeln!(md, "{row}")?;
+        }
+    }
     replot::write(
         out,
         "fig6",
@@ -136,6 +173,60 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
     )?;
     common::write_report(out, &md)?;
     Ok(())
+}
+
+/// Renders `vtu` to `png` in 3D with ParaView's `pvpython` and the repository's script (under
+/// `xvfb-run` when there is no display). Ok(false), with a one-time hint, when pvpython is not
+/// installed: the VTK files are the primary output and are written either way.
+fn render_3d(vtu: &Path, png: &Path, title: &str) -> Result<bool> {
+    use std::process::{Command, Stdio};
+    static HINTED: std::sync::Once = std::sync::Once::new();
+    let found = |program: &str| {
+        Command::new(program)
+            .arg("--version")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok()
+    };
+    if !found("pvpython") {
+        HINTED.call_once(|| {
+            eprintln!(
+                "fig6: pvpython (ParaView) not found, so no 3D pictures; the VTK files are \
+                 written. Install it with `apt-get install paraview xvfb` (Debian) to render them."
+            )
+        });
+        return Ok(false);
+    }
+    let script = common::workspace_root().join("xtask/paraview/render_cracks.py");
+    let headless = std::env::var_os("DISPLAY").is_none() && found("xvfb-run");
+    let mut cmd = if headless {
+        let mut c = Command::new("xvfb-run");
+        c.args(["-a", "pvpython"]);
+        c
+    } else {
+        Command::new("pvpython")
+    };
+    let output = cmd
+        .arg(&script)
+        .arg(vtu)
+        .arg(png)
+        .arg(title)
+        .output()
+        .context("running pvpython")?;
+    if !output.status.success() || !png.exists() {
+        anyhow::bail!(
+            "pvpython could not render {}: {}",
+            vtu.display(),
+            String::from_utf8_lossy(&output.stderr)
+                .lines()
+                .rev()
+                .take(5)
+                .collect::<Vec<_>>()
+                .join(" / ")
+        );
+    }
+    Ok(true)
 }
 
 /// What Figs. 5–6 plot: per porosity, the midpoints of the pairs broken after the peak.

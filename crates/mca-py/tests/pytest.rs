@@ -4,14 +4,15 @@
 //! tests compare against.
 //!
 //! Needs `python3` with its `venv` module and PyPI (maturin, numpy, pytest, pandas, tqdm are
-//! installed into the environment the first time; later runs reuse it). The build has its own
-//! target directory (`target/py/cargo`), since the outer `cargo test` holds the workspace's.
+//! installed into the environment the first time; later runs reuse it). The builds have their
+//! own target directory (`target/py/cargo`) and profile (`py-test`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The cargo profile of the wheel and the binaries (Cargo.toml: quick to compile, optimised
-/// enough for the tests' physics).
+/// enough for the tests' physics). Not the test profile itself: cargo builds a library of that
+/// profile as a test executable, which Python cannot load.
 const PROFILE: &str = "py-test";
 
 fn root() -> PathBuf {
@@ -36,8 +37,8 @@ fn run(cmd: &mut Command, what: &str) {
     }
 }
 
-/// A cargo or maturin command that builds into `target/py/cargo`, free of the outer cargo's
-/// per-package variables.
+/// A cargo or maturin command that builds into `target/py/cargo` (the wheel's profile shares
+/// nothing with the outer `cargo test`'s), free of the outer cargo's per-package variables.
 fn build_command(program: &Path, root: &Path) -> Command {
     let mut cmd = Command::new(program);
     cmd.current_dir(root)
