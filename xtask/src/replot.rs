@@ -287,7 +287,11 @@ mod tests {
         }
         for entry in std::fs::read_dir(docs.join("img")).unwrap() {
             let name = entry.unwrap().file_name().to_string_lossy().into_owned();
-            if name.ends_with(".png") {
+            // the 3D crack views are ParaView renderings of the VTK states that
+            // `cargo xtask reproduce-fig6` writes (xtask/paraview/render_cracks.py), not plots
+            // of stored data: that command redraws them
+            let rendered_3d = name.starts_with("fig6_") && name.ends_with("_3d.png");
+            if name.ends_with(".png") && !rendered_3d {
                 assert!(
                     drawn.contains(&name) || NOT_REDRAWN.iter().any(|(n, _)| *n == name),
                     "{name}: no data file in docs/reports/data draws it"
