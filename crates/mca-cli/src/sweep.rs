@@ -330,10 +330,7 @@ impl mca_core::Observer for SweepCheckpoints<'_> {
     }
 
     fn checkpoint_due(&mut self, step: u64) -> bool {
-        match self.every {
-            CheckpointEvery::Steps(n) => step.is_multiple_of(n),
-            CheckpointEvery::Wall(d) => self.last.elapsed() >= d,
-        }
+        self.every.due(step, self.last.elapsed())
     }
 
     fn checkpoint(&mut self, run: &mca_core::RunCheckpoint) -> mca_core::Control {

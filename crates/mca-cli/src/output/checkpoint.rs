@@ -80,6 +80,14 @@ impl CheckpointEvery {
 }
 
 impl CheckpointEvery {
+    /// Whether a checkpoint is due after `step`, `since_last` after the last one (or the start).
+    pub fn due(&self, step: u64, since_last: Duration) -> bool {
+        match *self {
+            CheckpointEvery::Steps(n) => step.is_multiple_of(n),
+            CheckpointEvery::Wall(d) => since_last >= d,
+        }
+    }
+
     /// The value as `--checkpoint-every` takes it, in one shell word (`20000`, `600s`).
     pub fn as_flag(&self) -> String {
         match self {

@@ -130,14 +130,7 @@ fn sigterm_stops_a_run_with_an_incomplete_summary() {
     let out = temp_dir("sigterm");
     let mut child = crate::common::spawn_long_run(&out);
     // wait until the run has started stepping (its log has the header line)
-    let start = Instant::now();
-    while !std::fs::read_to_string(out.join("log.txt")).is_ok_and(|t| !t.is_empty()) {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "the run never started"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    crate::common::wait_for_log(&out, "the run never started", |t| !t.is_empty());
     std::thread::sleep(Duration::from_millis(300));
     let running = summary(&out);
     assert_eq!(running["complete"], false);
@@ -170,14 +163,7 @@ fn sigterm_stops_a_run_with_an_incomplete_summary() {
 fn a_second_run_into_a_busy_directory_is_refused() {
     let out = temp_dir("busy");
     let mut first = crate::common::spawn_long_run(&out);
-    let start = Instant::now();
-    while !out.join("log.txt").exists() {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "the run never started"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    crate::common::wait_for_log(&out, "the run never started", |_| true);
     let o = run_tiny(&out, &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("another mca run"), "{}", stderr(&o));

@@ -67,3 +67,16 @@ pub fn spawn_long_run_with(out: &std::path::Path, extra: &[&str]) -> std::proces
         .spawn()
         .expect("spawn mca")
 }
+
+/// Waits (up to a minute, else the test fails naming `what`) until `out/log.txt` satisfies
+/// `ready`: how the tests that stop or race a background run know it has started.
+pub fn wait_for_log(out: &std::path::Path, what: &str, ready: impl Fn(&str) -> bool) {
+    let start = std::time::Instant::now();
+    while !std::fs::read_to_string(out.join("log.txt")).is_ok_and(|t| ready(&t)) {
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(60),
+            "{what}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
