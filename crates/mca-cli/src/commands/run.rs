@@ -173,7 +173,16 @@ fn restart(args: &RunArgs, dir: &Path, every: Option<CheckpointEvery>) -> Result
         "--restart {}: no checkpoint written yet; running its scene.toml from the start",
         dir.display()
     );
-    let job = Job::prepare(with_threads(Scene::load(Some(&scene_path))?)?)?;
+    let mut scene = Scene::load(Some(&scene_path))?;
+    // the run goes on under the source its scene.toml records (Job::scene_toml_text writes it),
+    // so that its summary says what an uninterrupted run's says
+    if let Some(source) = std::fs::read_to_string(&scene_path).ok().and_then(|t| {
+        t.lines()
+            .find_map(|l| l.strip_prefix("# source: ").map(str::to_string))
+    }) {
+        scene.source = source;
+    }
+    let job = Job::prepare(with_threads(scene)?)?;
     execute_job(args, dir, &job, every, None)
 }
 
@@ -730,11 +739,7 @@ impl Observer for RunObserver {
         let Some(c) = &self.checkpoints else {
             return false;
         };
-        self.cancel.load(Ordering::SeqCst)
-            || match c.every {
-                CheckpointEvery::Steps(n) => step.is_multiple_of(n),
-                CheckpointEvery::Wall(d) => c.last.elapsed() >= d,
-            }
+        self.cancel.load(Ordering::SeqCst) || c.every.due(step, c.last.elapsed())
     }
 
     fn checkpoint(&mut self, run: &RunCheckpoint) -> Control {

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use rand::{Rng, SeedableRng};
 
@@ -161,14 +161,7 @@ fn result_fields_wall(dir: &Path) -> f64 {
 fn sigterm_leaves_a_checkpoint_and_a_damaged_one_is_refused() {
     let out = temp_dir("sigterm");
     let mut child = crate::common::spawn_long_run_with(&out, &["--checkpoint-every", "1h"]);
-    let start = Instant::now();
-    while !std::fs::read_to_string(out.join("log.txt")).is_ok_and(|t| !t.is_empty()) {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "the run never started"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    crate::common::wait_for_log(&out, "the run never started", |t| !t.is_empty());
     std::thread::sleep(Duration::from_millis(300));
     assert!(
         !out.join("checkpoint.mca").exists(),
@@ -226,15 +219,9 @@ fn sigterm_leaves_a_checkpoint_and_a_damaged_one_is_refused() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let start = Instant::now();
-    while !std::fs::read_to_string(out.join("log.txt")).is_ok_and(|t| t.contains("restarted from"))
-    {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "the restart never started"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    crate::common::wait_for_log(&out, "the restart never started", |t| {
+        t.contains("restarted from")
+    });
     let log = std::fs::read_to_string(out.join("log.txt")).unwrap();
     assert!(log.contains(&format!("at step {steps} (")), "{log}");
     Command::new("kill")
@@ -242,5 +229,28 @@ fn sigterm_leaves_a_checkpoint_and_a_damaged_one_is_refused() {
         .status()
         .unwrap();
     child.wait().unwrap();
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// A run killed before its first checkpoint leaves only its scene.toml: `--restart` runs that
+/// from the start, under the scene's original source, to the uninterrupted run's files.
+#[test]
+fn a_restart_without_a_checkpoint_runs_the_scene_from_the_start() {
+    let reference = temp_dir("no-checkpoint-reference");
+    let out = temp_dir("no-checkpoint");
+    let args = fresh_run_args(&reference);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    assert!(mca(&args).status.success());
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::copy(reference.join("scene.toml"), out.join("scene.toml")).unwrap();
+    let o = mca(&["run", "--restart", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("from the start"));
+    assert_eq!(
+        std::fs::read(out.join("diagram.csv")).unwrap(),
+        std::fs::read(reference.join("diagram.csv")).unwrap()
+    );
+    assert_eq!(result_fields(&out), result_fields(&reference));
+    std::fs::remove_dir_all(&reference).unwrap();
     std::fs::remove_dir_all(&out).unwrap();
 }
