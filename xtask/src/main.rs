@@ -107,7 +107,14 @@ enum Task {
     },
     /// What shapes the post-peak branch of porous loading diagrams: friction of broken pairs,
     /// their shear and moment, velocity, rotation law, size (writes docs/reports/brittle-diagrams.md).
-    BrittleStudy(ReproArgs),
+    BrittleStudy {
+        #[command(flatten)]
+        repro: ReproArgs,
+        /// Only these variants (comma-separated keys, e.g. base20mu0): their pictures are
+        /// published, docs/reports/brittle-diagrams.md (which needs every variant) is not.
+        #[arg(long, value_delimiter = ',')]
+        variants: Option<Vec<String>>,
+    },
     /// What sets the modulus at high porosity: size convergence, load-free fragments,
     /// pore-free loading layers, the strain window of E (writes docs/reports/high-porosity.md).
     TailStudy(ReproArgs),
@@ -180,9 +187,9 @@ fn main() -> Result<()> {
             let out = out_dir(&a, "tail-study");
             tail_study::run(&a.preset, &out)
         }
-        Task::BrittleStudy(a) => {
+        Task::BrittleStudy { repro: a, variants } => {
             let out = out_dir(&a, "brittle-study");
-            brittle_study::run(&a.preset, &out, parallel(a.parallel))
+            brittle_study::run(&a.preset, variants.as_deref(), &out, parallel(a.parallel))
         }
         Task::RotationStudy {
             base,

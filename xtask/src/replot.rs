@@ -251,23 +251,8 @@ pub fn run(data_dir: &Path, img_dir: &Path) -> Result<()> {
 mod tests {
     use super::*;
 
-    /// The published pictures that no data file draws, and why: each needs a run of more
-    /// than a few minutes to recover the data it plots.
-    const NOT_REDRAWN: &[(&str, &str)] = &[
-        (
-            "paper_fig7.png",
-            "each sample's modulus of the paper preset (189 static solves, 1158 s of runs, \
-             10 minutes on two cores) was never stored: `cargo xtask reproduce-fig7 --preset paper`",
-        ),
-        (
-            "brittle_base20mu0.png",
-            "the diagrams of four base-20 runs to fracture (an estimated 8 CPU minutes) were never \
-             stored: `cargo xtask brittle-study`",
-        ),
-    ];
-
     /// Every data file in docs/reports/data/ parses and draws pictures that are published, and
-    /// every published picture is drawn by one (or is listed, with the reason, above).
+    /// every published picture is drawn by one.
     #[test]
     fn published_figures_and_their_data_match() {
         let docs = common::reports_dir();
@@ -293,7 +278,7 @@ mod tests {
             let rendered_3d = name.starts_with("fig6_") && name.ends_with("_3d.png");
             if name.ends_with(".png") && !rendered_3d {
                 assert!(
-                    drawn.contains(&name) || NOT_REDRAWN.iter().any(|(n, _)| *n == name),
+                    drawn.contains(&name),
                     "{name}: no data file in docs/reports/data draws it"
                 );
             }
