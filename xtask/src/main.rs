@@ -18,7 +18,9 @@ mod rotation_study;
 mod savings;
 mod slurm_check;
 mod solver_check;
+mod static_start_check;
 mod surface_study;
+mod sweep_cost;
 mod tail_study;
 mod tradeoff;
 
@@ -128,6 +130,32 @@ enum Task {
         #[arg(long, default_value_t = 2)]
         repeats: usize,
     },
+    /// The elastic start of fracture runs against the full explicit run from rest (and from
+    /// rest with a longer ramp): strength, strain at peak, broken pairs at the peak, steps saved
+    /// (writes docs/reports/static-start.md for the quick preset).
+    StaticStartCheck {
+        #[command(flatten)]
+        repro: ReproArgs,
+        /// The start strain as a fraction of the predicted first-break strain.
+        #[arg(long, default_value_t = 0.9)]
+        fraction: f64,
+    },
+    /// What a figure preset's sweep has cost so far and what the rest will cost, per size class,
+    /// from the runs on disk: measured, and an extrapolation of the rest (writes
+    /// docs/reports/<figure>-<preset>-cost.md for the default output directory).
+    SweepCost {
+        /// The figure whose preset is read (configs/repro/<figure>-<preset>.toml).
+        #[arg(long, default_value = "fig10")]
+        figure: String,
+        #[arg(long, default_value = "paper")]
+        preset: String,
+        /// The sweep's directory (default target/repro/<figure>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Runs the sweep executes at a time (default: all cores, as the reproduce commands).
+        #[arg(long)]
+        parallel: Option<usize>,
+    },
     /// The relative-rotation law (Eq. 14 against the harmonic mean) against porosity, static
     /// moduli beside the paper's Eq. 15 (writes docs/reports/rotation-law.md).
     RotationStudy {
@@ -165,6 +193,21 @@ fn main() -> Result<()> {
             fig11::run(&a.preset, &out, parallel(a.parallel), a.solver.as_deref())
         }
         Task::ReproduceAll(a) => reproduce_all(&a),
+        Task::StaticStartCheck { repro: a, fraction } => {
+            let out = out_dir(&a, "static-start");
+            static_start_check::run(&a.preset, fraction, &out, parallel(a.parallel))
+        }
+        Task::SweepCost {
+            figure,
+            preset,
+            out,
+            parallel: p,
+        } => {
+            let publish = out.is_none();
+            let out =
+                out.unwrap_or_else(|| common::workspace_root().join("target/repro").join(&figure));
+            sweep_cost::run(&figure, &preset, &out, parallel(p), publish)
+        }
         Task::Replot { data, img } => {
             let docs = common::reports_dir();
             replot::run(

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use mca_core::{
     CompressionScene, EngineParams, Fracture, InteractionModel, Material, Numerics, Predictor,
-    RotationLawKind, StaticParams, SurfaceRule,
+    RotationLawKind, StaticParams, StaticStart, SurfaceRule,
 };
 use mca_lattice::{BrickSpec, Packing, PoreSpec};
 
@@ -81,6 +81,9 @@ pub struct LoadingSection {
     pub stop_drop_fraction: Option<f64>,
     pub stop_strain_past_peak: Option<f64>,
     pub max_steps: Option<u64>,
+    /// Start a fracture run on its elastic path at this fraction of the predicted first-break
+    /// strain (mca_core::StaticStart); 0: from rest.
+    pub static_start_fraction: Option<f64>,
 }
 
 /// `[engine]`: the integrator's numerics (time step, predictor, threads: [`Numerics`]) and the
@@ -206,6 +209,10 @@ impl ResolvedRun {
             l.stop_strain_past_peak.into(),
         );
         loading.insert("max_steps".into(), toml::Value::Integer(l.max_steps as i64));
+        loading.insert(
+            "static_start_fraction".into(),
+            l.static_start.map_or(0.0, |s| s.fraction).into(),
+        );
         let mut engine = toml::Table::new();
         engine.insert("dt_factor".into(), n.dt_factor.into());
         if let Some(dt) = n.dt_s {
@@ -304,6 +311,13 @@ impl ResolvedRun {
         or_default(l.stop_drop_fraction, &mut loading.stop_drop_fraction);
         or_default(l.stop_strain_past_peak, &mut loading.stop_strain_past_peak);
         or_default(l.max_steps, &mut loading.max_steps);
+        loading.static_start = match l.static_start_fraction {
+            None | Some(0.0) => None,
+            Some(fraction) => Some(StaticStart {
+                fraction,
+                params: static_params,
+            }),
+        };
         or_default(a.fit_window, &mut loading.fit_window);
         or_default(o.row_every_steps, &mut loading.row_every_steps);
         or_default(o.progress_every_steps, &mut loading.progress_every_steps);

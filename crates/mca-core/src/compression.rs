@@ -26,6 +26,7 @@ use crate::boundary::uniaxial::{TOP, UniaxialCompression};
 use crate::error::{CoreError, check};
 use crate::material::Material;
 use crate::observe::{Control, DiagramRow, Observer, Progress};
+use crate::quasistatic::{ElasticField, StaticParams, solve_field};
 use crate::simulation::{EngineParams, Simulation, SimulationSnapshot};
 use crate::step::StageTimers;
 
@@ -55,6 +56,48 @@ pub struct CompressionScene {
     pub progress_every_steps: u64,
     /// E_eff/ν_eff window as fractions of the reference strain. Default [0.4, 0.9].
     pub fit_window: [f64; 2],
+    /// Start a fracture run on its elastic path instead of from rest ([`StaticStart`]).
+    /// Default `None`: from rest.
+    pub static_start: Option<StaticStart>,
+}
+
+/// The elastic start of a fracture run (docs/model.md "Elastic start"): the static solver finds
+/// the equilibrium of the sample, the strain ε₁ at which the linear solution first meets the
+/// fracture criterion follows from its stresses (every criterion is homogeneous of degree one),
+/// and the explicit dynamics begin at `fraction` × min(ε₁, `max_strain`) from the state of the
+/// static equilibrium there, moving with the velocities of steady loading. Skipped when fracture
+/// is off or when that strain lies within the velocity ramp.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaticStart {
+    /// Fraction of the predicted first-break strain at which the dynamics begin, in (0, 1).
+    pub fraction: f64,
+    /// The static solve.
+    pub params: StaticParams,
+}
+
+/// What an elastic start did: where the dynamics began and what the static solve gave.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ElasticStart {
+    /// The nominal strain at which the explicit dynamics began.
+    pub start_strain: f64,
+    /// The strain at which the linear elastic solution first meets the fracture criterion
+    /// (infinite when it never does).
+    pub predicted_first_break_strain: f64,
+    /// E_eff and ν_eff of the static solve (the run's own, since its linear branch is static).
+    pub e_eff_pa: f64,
+    pub nu_eff: f64,
+    /// The steps a run from rest takes to reach `start_strain` (not computed).
+    pub skipped_steps: u64,
+    /// CG iterations (or relaxation steps) of the static solve, and the wall time of the
+    /// whole start (solve, prediction, Newton steps).
+    pub static_iterations: usize,
+    pub static_wall_s: f64,
+    /// The out-of-balance force of the start state (forces on the free degrees of freedom and
+    /// torques / R, relative to the top reaction) as the linear field gives it and after the
+    /// Newton steps that start from it.
+    pub residual_linear: f64,
+    pub residual: f64,
 }
 
 impl Default for CompressionScene {
@@ -69,6 +112,7 @@ impl Default for CompressionScene {
             row_every_steps: 0,
             progress_every_steps: 1000,
             fit_window: [0.4, 0.9],
+            static_start: None,
         }
     }
 }
@@ -123,6 +167,15 @@ impl CompressionScene {
             a >= 0.0 && a < b && b <= 1.0 && b.is_finite(),
             "must satisfy 0 <= start < end <= 1",
         )?;
+        if let Some(st) = &self.static_start {
+            check(
+                "loading.static_start_fraction",
+                st.fraction,
+                st.fraction > 0.0 && st.fraction < 1.0,
+                "must be in (0, 1) (0 in a scene: start from rest)",
+            )?;
+            st.params.validate()?;
+        }
         Ok(())
     }
 }
@@ -195,6 +248,8 @@ pub struct Summary {
     pub rotation_law: &'static str,
     pub predictor: &'static str,
     pub memory_bytes_per_automaton: f64,
+    /// The elastic start, when the run had one ([`StaticStart`]).
+    pub elastic_start: Option<ElasticStart>,
 }
 
 /// The relative fall below the peak stress that shows a diagram has passed its peak when a run
@@ -356,6 +411,7 @@ impl<'s> CompressionRun<'s> {
         } else {
             ((steps_to_max / 1000.0) as u64).max(1)
         };
+        let fresh = progress.rows.is_empty() && sim.steps() == 0;
         let LoopProgress {
             mut rows,
             mut peak,
@@ -363,6 +419,7 @@ impl<'s> CompressionRun<'s> {
             mut last_strain,
             mut last_stress,
             wall_s: wall_before,
+            mut elastic_start,
         } = progress;
         let expected_rows = (steps_to_max as u64 / row_every + 16).min(1 << 20) as usize;
         rows.reserve(expected_rows.saturating_sub(rows.len()));
@@ -370,7 +427,48 @@ impl<'s> CompressionRun<'s> {
         let start = Instant::now();
         let mut stop = StopReason::MaxSteps;
         let mut error = None;
-        while sim.steps() < scene.max_steps {
+        if let (true, Some(st)) = (fresh, &scene.static_start) {
+            match start_on_elastic_path(&mut sim, sample, material, engine, scene, st, ramp) {
+                Ok(Some(es)) => {
+                    // the linear branch, static: its two ends (the diagram is straight between)
+                    let stress = sim.force_z_on(&sample.top) / area;
+                    let e = sim.energy();
+                    for (strain, stress, lateral, kinetic, work) in [
+                        (0.0, 0.0, 0.0, 0.0, 0.0),
+                        (
+                            es.start_strain,
+                            stress,
+                            lateral.strain(sim.state()),
+                            e.kinetic_j,
+                            e.internal_work_j,
+                        ),
+                    ] {
+                        let row = DiagramRow {
+                            step: 0,
+                            time_s: if strain > 0.0 { sim.time_s() } else { 0.0 },
+                            strain,
+                            stress_pa: stress,
+                            lateral_strain: lateral,
+                            kinetic_energy_j: kinetic,
+                            elastic_energy_j: work,
+                            broken_pairs: 0,
+                        };
+                        observer.row(&row);
+                        rows.push(row);
+                    }
+                    peak = (stress, es.start_strain);
+                    last_strain = es.start_strain;
+                    last_stress = stress;
+                    elastic_start = Some(es);
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    error = Some(e);
+                    stop = StopReason::NonFinite;
+                }
+            }
+        }
+        while error.is_none() && sim.steps() < scene.max_steps {
             if let Err(e) = sim.step().and_then(|()| sim.check_energy_balance()) {
                 error = Some(e);
                 stop = StopReason::NonFinite;
@@ -456,6 +554,7 @@ impl<'s> CompressionRun<'s> {
                         last_strain,
                         last_stress,
                         wall_s: wall_before + start.elapsed().as_secs_f64(),
+                        elastic_start,
                     },
                 };
                 if observer.checkpoint(&checkpoint) == Control::Stop {
@@ -504,16 +603,30 @@ impl<'s> CompressionRun<'s> {
         } else {
             (f64::NAN, f64::NAN)
         };
+        // a run that began on its elastic path has a static linear branch: its moduli are the
+        // static solve's, over the strain window [0, start]
+        let (e_eff, nu_eff, window, fit_rows, max_kinetic_ratio) = match &elastic_start {
+            Some(es) if error.is_none() => {
+                (es.e_eff_pa, es.nu_eff, [0.0, es.start_strain], 0, f64::NAN)
+            }
+            _ => (
+                e_eff,
+                nu_eff,
+                window,
+                in_window.len(),
+                in_window
+                    .iter()
+                    .map(|r| r.kinetic_energy_j / r.elastic_energy_j)
+                    .fold(f64::NAN, f64::max),
+            ),
+        };
         let n = sim.state().n_automata();
         let summary = Summary {
             e_eff_pa: e_eff,
             nu_eff,
             fit_strain_window: window,
-            fit_rows: in_window.len(),
-            max_kinetic_ratio: in_window
-                .iter()
-                .map(|r| r.kinetic_energy_j / r.elastic_energy_j)
-                .fold(f64::NAN, f64::max),
+            fit_rows,
+            max_kinetic_ratio,
             strength_pa: if error.is_none() { peak.0 } else { f64::NAN },
             strain_at_peak: if error.is_none() { peak.1 } else { f64::NAN },
             peak_passed: error.is_none() && peak_passed,
@@ -538,6 +651,7 @@ impl<'s> CompressionRun<'s> {
             rotation_law: engine.model.rotation_law.name(),
             predictor: engine.numerics.predictor.name(),
             memory_bytes_per_automaton: sim.memory_bytes() as f64 / n as f64,
+            elastic_start,
         };
         let complete = matches!(
             stop,
@@ -602,6 +716,8 @@ struct LoopProgress {
     last_strain: f64,
     last_stress: f64,
     wall_s: f64,
+    /// The elastic start (None: from rest, or not yet begun).
+    elastic_start: Option<ElasticStart>,
 }
 
 impl Default for LoopProgress {
@@ -613,8 +729,156 @@ impl Default for LoopProgress {
             last_strain: 0.0,
             last_stress: 0.0,
             wall_s: 0.0,
+            elastic_start: None,
         }
     }
+}
+
+/// Newton corrections of the elastic start's state (docs/model.md "Elastic start").
+const ELASTIC_START_NEWTON_STEPS: usize = 2;
+
+fn scale3(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+fn add3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// The elastic start ([`StaticStart`]) of a fresh run: solves the static field, predicts the
+/// first-break strain from it, and sets the simulation to the elastic path at the start strain.
+/// Ok(None), with the simulation left at rest, when fracture is off or the start strain lies
+/// within the velocity ramp.
+fn start_on_elastic_path(
+    sim: &mut Simulation,
+    sample: &Sample,
+    material: &Material,
+    engine: &EngineParams,
+    scene: &CompressionScene,
+    st: &StaticStart,
+    ramp: f64,
+) -> Result<Option<ElasticStart>, CoreError> {
+    let clock = Instant::now();
+    let h = sample.loaded_length_m;
+    let v = scene.velocity_m_s;
+    let ramp_strain = 0.5 * v * ramp / h;
+    let rest = sim.snapshot();
+    let static_params = StaticParams {
+        // the static solver's own pool: the results do not depend on it
+        ..st.params
+    };
+    let engine_static = EngineParams {
+        numerics: crate::simulation::Numerics {
+            threads: sim.threads(),
+            ..engine.numerics
+        },
+        ..*engine
+    };
+    let (report, field) = solve_field(sample, material, &engine_static, &static_params)?;
+    // the criterion at the field's own strain; the stresses are linear in the strain
+    crate::elastic_start::impose(
+        sim.state_mut(),
+        &sample.positions,
+        &field,
+        1.0,
+        0.0,
+        material,
+        engine,
+    );
+    sim.refresh_forces();
+    let Some(ratio) = sim.max_criterion_ratio() else {
+        sim.restore(rest)?;
+        return Ok(None);
+    };
+    let first_break = if ratio > 0.0 {
+        field.strain / ratio
+    } else {
+        f64::INFINITY
+    };
+    let start_strain = st.fraction * first_break.min(scene.max_strain);
+    if start_strain.is_nan() || start_strain <= ramp_strain {
+        sim.restore(rest)?;
+        return Ok(None);
+    }
+    // the field grows with the strain, whose rate is v / h
+    let strain_rate = v / h;
+    let scale = start_strain / field.strain;
+    let mut at_start = ElasticField {
+        strain: start_strain,
+        displacement: field
+            .displacement
+            .iter()
+            .map(|u| scale3(*u, scale))
+            .collect(),
+        rotation: field.rotation.iter().map(|t| scale3(*t, scale)).collect(),
+        mean_stress: field.mean_stress.iter().map(|s| s * scale).collect(),
+    };
+    let mut kinetic = 0.0;
+    let mut residuals = [f64::NAN; ELASTIC_START_NEWTON_STEPS + 1];
+    // the linear field is the equilibrium of the engine's laws to first order in the strain;
+    // Newton steps with the linear stiffness remove the residual of the geometric terms
+    for newton in 0..=ELASTIC_START_NEWTON_STEPS {
+        crate::elastic_start::impose(
+            sim.state_mut(),
+            &sample.positions,
+            &at_start,
+            1.0,
+            strain_rate / start_strain,
+            material,
+            engine,
+        );
+        kinetic = sim.refresh_forces();
+        residuals[newton] = residual_force(sim, sample);
+        if newton == ELASTIC_START_NEWTON_STEPS {
+            break;
+        }
+        let a = &sim.state().automata;
+        let delta = crate::quasistatic::solve_correction(
+            sample,
+            material,
+            &engine_static,
+            &static_params,
+            &a.force,
+            &a.torque,
+        )?;
+        for i in 0..at_start.displacement.len() {
+            at_start.displacement[i] = add3(at_start.displacement[i], delta.displacement[i]);
+            at_start.rotation[i] = add3(at_start.rotation[i], delta.rotation[i]);
+            at_start.mean_stress[i] += delta.mean_stress[i];
+        }
+    }
+    // the work of the top platen along the linear path: ½ × reaction × displacement
+    let work = 0.5 * sim.force_z_on(&sample.top) * start_strain * h;
+    // the loading reaches the start strain at t with v (t − t_r/2) = ε h (past the ramp)
+    let time = start_strain * h / v + 0.5 * ramp;
+    sim.set_clock(time, work, kinetic);
+    Ok(Some(ElasticStart {
+        start_strain,
+        predicted_first_break_strain: first_break,
+        e_eff_pa: report.e_eff_pa,
+        nu_eff: report.nu_eff,
+        skipped_steps: (time / sim.dt_s()).floor() as u64,
+        static_iterations: report.iterations,
+        static_wall_s: clock.elapsed().as_secs_f64(),
+        residual_linear: residuals[0],
+        residual: residuals[ELASTIC_START_NEWTON_STEPS],
+    }))
+}
+
+/// |F| over the free automata (forces and torques / R) relative to the reaction on the top
+/// layer: how far a state is from static equilibrium.
+fn residual_force(sim: &Simulation, sample: &Sample) -> f64 {
+    let a = &sim.state().automata;
+    let inv_r = 1.0 / sim.state().radius;
+    let mut r2 = 0.0;
+    for i in 0..a.force.len() {
+        let (f, t) = (a.force[i], a.torque[i]);
+        // the loading layers' z components are the reactions of the prescribed motion
+        let fz = if a.group[i] == 0 { f[2] } else { 0.0 };
+        r2 += f[0] * f[0] + f[1] * f[1] + fz * fz;
+        r2 += (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]) * inv_r * inv_r;
+    }
+    r2.sqrt() / sim.force_z_on(&sample.top).abs()
 }
 
 fn strain_of(sim: &Simulation, top: &[u32], top_z0: f64, h: f64) -> f64 {

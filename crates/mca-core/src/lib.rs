@@ -63,6 +63,7 @@
 
 pub mod boundary;
 pub mod compression;
+mod elastic_start;
 pub mod error;
 pub mod fracture;
 pub mod law;
@@ -77,15 +78,18 @@ pub mod timestep;
 mod workspace;
 
 pub use compression::{
-    CompressionScene, RunCheckpoint, RunReport, StopReason, Summary, default_ramp_time_s,
-    run_compression,
+    CompressionScene, ElasticStart, RunCheckpoint, RunReport, StaticStart, StopReason, Summary,
+    default_ramp_time_s, run_compression,
 };
 pub use error::{CoreError, ErrorKind};
 pub use fracture::Fracture;
 pub use law::RotationLawKind;
 pub use material::Material;
 pub use observe::{Control, DiagramRow, NoObserver, Observer, Progress, Recorder};
-pub use quasistatic::{StaticMethod, StaticOperator, StaticParams, StaticReport, solve_modulus};
+pub use quasistatic::{
+    ElasticField, StaticMethod, StaticOperator, StaticParams, StaticReport, solve_field,
+    solve_modulus,
+};
 pub use simulation::{
     Energy, EngineParams, InteractionModel, Numerics, Simulation, SimulationSnapshot,
 };

@@ -15,7 +15,10 @@ use crate::fracture::Fracture;
 use crate::law::{RotationLaw, RotationLawKind};
 use crate::material::Material;
 use crate::state::State;
-use crate::step::{AUTOMATON_CHUNK, Partial, Predictor, StageTimers, StepConstants, step};
+use crate::step::{
+    AUTOMATON_CHUNK, Partial, Predictor, StageTimers, StepConstants, max_criterion_ratio,
+    refresh_forces, step,
+};
 use crate::surface::SurfaceRule;
 use crate::timestep;
 use crate::workspace::StepWorkspace;
@@ -487,6 +490,49 @@ impl Simulation {
 
     pub fn state(&self) -> &State {
         &self.state
+    }
+
+    /// Recomputes the forces, torques and stresses of the automata from the pair histories as
+    /// they stand, moving nothing (for a state set up through [`Simulation::state_mut`] between
+    /// steps, such as the elastic start of a loading run), and returns the kinetic energy.
+    pub(crate) fn refresh_forces(&mut self) -> f64 {
+        let Simulation {
+            state,
+            workspace,
+            constants,
+            pool,
+            partials,
+            ..
+        } = self;
+        pool.install(|| refresh_forces(state, workspace, constants, partials));
+        self.partials.iter().map(|p| p.kinetic).sum()
+    }
+
+    /// After [`Simulation::refresh_forces`]: the largest ratio of a bonded pair's equivalent
+    /// stress to its strength under the simulation's criterion (None when fracture is off).
+    pub(crate) fn max_criterion_ratio(&self) -> Option<f64> {
+        let (a, p, arm) = (
+            &self.state.automata,
+            &self.state.pairs,
+            &self.workspace.pair_length,
+        );
+        self.pool.install(|| match &self.constants.fracture {
+            Fracture::None => None,
+            Fracture::Mises(c) => Some(max_criterion_ratio(a, p, arm, c)),
+            Fracture::DruckerPrager(c) => Some(max_criterion_ratio(a, p, arm, c)),
+        })
+    }
+
+    /// Sets the clock and the energy account of a state set up between steps: the time
+    /// `time_s` of the loading it stands at, the work `internal_work_j` done against the
+    /// internal forces to reach it and the kinetic energy `kinetic_j` it has. The step counter
+    /// is left alone: it counts the steps computed.
+    pub(crate) fn set_clock(&mut self, time_s: f64, internal_work_j: f64, kinetic_j: f64) {
+        self.time_s = time_s;
+        self.energy = Energy {
+            kinetic_j,
+            internal_work_j,
+        };
     }
 
     /// Memory held by the state and the step workspace, in bytes (capacities of every array).

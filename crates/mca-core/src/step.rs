@@ -776,18 +776,7 @@ fn fracture<C: FractureCriterion>(
                 if bound[i].max(bound[j]) <= limit {
                     continue;
                 }
-                // pair average weighted by the contact arms (q_ij + q_ji = r), as left by the gather
-                let wi = arm[q] / distance[q];
-                let wj = 1.0 - wi;
-                let (si, sj) = (&stress[i], &stress[j]);
-                let s = [
-                    wi * si[0] + wj * sj[0],
-                    wi * si[1] + wj * sj[1],
-                    wi * si[2] + wj * sj[2],
-                    wi * si[3] + wj * sj[3],
-                    wi * si[4] + wj * sj[4],
-                    wi * si[5] + wj * sj[5],
-                ];
+                let s = pair_tensor(arm[q] / distance[q], &stress[i], &stress[j]);
                 if criterion.equivalent_stress(&s) > limit {
                     st[m] = PairState::Contact;
                     rc[m] = f64::INFINITY;
@@ -797,4 +786,102 @@ fn fracture<C: FractureCriterion>(
             broken
         })
         .sum()
+}
+
+/// The pair-averaged tensor σ_(ij) = w_i σ_i + (1 − w_i) σ_j, w_i = q_ij / r (the weights of the
+/// contact arms, q_ij + q_ji = r).
+#[inline(always)]
+fn pair_tensor(wi: f64, si: &[f64; 6], sj: &[f64; 6]) -> [f64; 6] {
+    let wj = 1.0 - wi;
+    [
+        wi * si[0] + wj * sj[0],
+        wi * si[1] + wj * sj[1],
+        wi * si[2] + wj * sj[2],
+        wi * si[3] + wj * sj[3],
+        wi * si[4] + wj * sj[4],
+        wi * si[5] + wj * sj[5],
+    ]
+}
+
+/// Recomputes the forces F_i, torques M_i, stresses σ_i and mean stresses σm_i of every automaton
+/// from the pair histories as they stand (σ_p, τ_p, μ_p, ε_ij, ε_ji, r, n), without moving
+/// anything: the pair forces and contact arms of stage F, then the gather of stage G with a zero
+/// time step (no kick, no work). Afterwards σm^(n−1) = σm^n, as in a steady state. For a state
+/// set up between steps (the elastic start of a loading run).
+pub(crate) fn refresh_forces(
+    state: &mut State,
+    workspace: &mut StepWorkspace,
+    k: &StepConstants,
+    partials: &mut [Partial],
+) {
+    let State {
+        automata, pairs, ..
+    } = state;
+    let p = &*pairs;
+    let (arm, force) = (&mut workspace.pair_length, &mut workspace.pair_triple);
+    arm.par_chunks_mut(PAIR_CHUNK)
+        .zip(force.par_chunks_mut(PAIR_CHUNK))
+        .enumerate()
+        .for_each(|(c, (arm, force))| {
+            let p0 = c * PAIR_CHUNK;
+            for m in 0..arm.len() {
+                let q = p0 + m;
+                let r = p.distance[q];
+                if p.state[q] == PairState::Open {
+                    arm[m] = 0.5 * r;
+                    force[m] = [0.0; 3];
+                    continue;
+                }
+                // the arms of the pair stage: q_ij + q_ji = r
+                let (qa, qb) = (1.0 + p.strain_first[q], 1.0 + p.strain_second[q]);
+                arm[m] = qa * r / (qa + qb);
+                let (n, s, t, sa) = (
+                    p.direction[q],
+                    p.normal_stress[q],
+                    p.shear_stress[q],
+                    p.area[q],
+                );
+                force[m] = [
+                    sa * (s * n[0] + t[0]),
+                    sa * (s * n[1] + t[1]),
+                    sa * (s * n[2] + t[2]),
+                ];
+            }
+        });
+    let at_rest = StepConstants { dt: 0.0, ..*k };
+    gather_kick(
+        automata,
+        pairs,
+        &workspace.pair_length,
+        &workspace.pair_triple,
+        &at_rest,
+        &Prescribed::default(),
+        partials,
+    );
+    automata
+        .mean_stress_prev
+        .copy_from_slice(&automata.mean_stress);
+}
+
+/// The largest ratio σ_eq(σ_(ij)) / min(σc_i, σc_j) over the bonded pairs, with the stresses and
+/// the contact arms left by [`refresh_forces`] (0 when no pair is bonded): the factor by which a
+/// state whose stresses scale linearly with the load reaches the fracture criterion, since every
+/// criterion is positively homogeneous of degree one in the tensor.
+pub(crate) fn max_criterion_ratio<C: FractureCriterion>(
+    a: &Automata,
+    p: &Pairs,
+    contact_arm: &[f64],
+    criterion: &C,
+) -> f64 {
+    (0..p.first.len())
+        .into_par_iter()
+        .with_min_len(PAIR_CHUNK)
+        .filter(|&q| p.state[q] == PairState::Bonded)
+        .map(|q| {
+            let (i, j) = (p.first[q] as usize, p.second[q] as usize);
+            let limit = a.strength[i].min(a.strength[j]);
+            let s = pair_tensor(contact_arm[q] / p.distance[q], &a.stress[i], &a.stress[j]);
+            criterion.equivalent_stress(&s) / limit
+        })
+        .reduce(|| 0.0, f64::max)
 }

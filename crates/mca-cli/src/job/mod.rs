@@ -17,7 +17,8 @@ use mca_core::{CoreError, Observer, RunReport, StaticReport, StopReason};
 use mca_lattice::Sample;
 
 pub use summary::{
-    ClusterCount, ExplicitFigures, PoreClusterSummary, RunSummary, SampleSummary, StaticFigures,
+    ClusterCount, ElasticStartFigures, ExplicitFigures, PoreClusterSummary, RunSummary,
+    SampleSummary, StaticFigures,
 };
 
 use crate::error::{core_error, input_error};
@@ -192,6 +193,15 @@ impl Job {
                     .iter()
                     .map(|(n, t)| (n.to_string(), *t))
                     .collect(),
+                elastic_start: s.elastic_start.map(|e| ElasticStartFigures {
+                    start_strain: e.start_strain,
+                    predicted_first_break_strain: e.predicted_first_break_strain,
+                    skipped_steps: e.skipped_steps,
+                    static_iterations: e.static_iterations,
+                    static_wall_s: e.static_wall_s,
+                    residual_linear: e.residual_linear,
+                    residual: e.residual,
+                }),
             }),
             ..self.provenance()
         }

@@ -177,6 +177,32 @@ pub struct ExplicitFigures {
     pub vtk_frames: usize,
     /// Wall seconds per stage of the step.
     pub stage_seconds: BTreeMap<String, f64>,
+    /// The elastic start (`loading.static_start_fraction`), when the run had one: its linear
+    /// branch is the static solve's, and the explicit steps began at `start_strain`.
+    #[serde(default)]
+    pub elastic_start: Option<ElasticStartFigures>,
+}
+
+/// Where a run with an elastic start began its explicit dynamics, and what that saved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ElasticStartFigures {
+    #[serde(with = "nullable")]
+    pub start_strain: f64,
+    /// The strain at which the linear elastic solution first meets the fracture criterion
+    /// (null: never).
+    #[serde(with = "nullable")]
+    pub predicted_first_break_strain: f64,
+    /// The steps a run from rest takes to reach `start_strain`, not computed.
+    pub skipped_steps: u64,
+    pub static_iterations: usize,
+    #[serde(with = "nullable")]
+    pub static_wall_s: f64,
+    /// Out-of-balance force of the start state relative to the top reaction: of the linear
+    /// field, and after the Newton steps.
+    #[serde(with = "nullable")]
+    pub residual_linear: f64,
+    #[serde(with = "nullable")]
+    pub residual: f64,
 }
 
 /// What only the static solve reports.

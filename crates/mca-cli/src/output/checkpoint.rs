@@ -6,7 +6,7 @@
 //! Layout: a short text header, then a binary payload.
 //!
 //! ```text
-//! MCA-CHECKPOINT format 1
+//! MCA-CHECKPOINT format 2
 //! mca 0.1.0 git 5c92661
 //! payload 123456 bytes crc32 89abcdef
 //!
@@ -40,7 +40,7 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.mca";
 
 const MAGIC: &str = "MCA-CHECKPOINT";
 /// The layout version of the header and payload; raised when either changes.
-const FORMAT: u32 = 1;
+const FORMAT: u32 = 2;
 /// The header is a few short lines; anything longer is not a checkpoint.
 const MAX_HEADER_BYTES: usize = 1024;
 
@@ -184,6 +184,19 @@ pub fn read(path: &Path) -> Result<Checkpoint> {
 
 /// Checks and decodes a checkpoint file's bytes; the error says why they are refused.
 pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
+    decode_from(bytes, true)
+}
+
+/// How far the run of the checkpoint at `path` had got: (steps, wall seconds), read from a
+/// checkpoint of any build of the same format (a report of a sweep's progress reads the
+/// checkpoints of the build that runs it; only continuing a run needs the same build).
+pub fn read_progress(path: &Path) -> Result<(u64, f64), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("reading {}: {e}", path.display()))?;
+    let c = decode_from(&bytes, false)?;
+    Ok((c.run.steps(), c.run.wall_s()))
+}
+
+fn decode_from(bytes: &[u8], this_build_only: bool) -> Result<Checkpoint, String> {
     let not_one = || format!("not an mca checkpoint (it does not start with `{MAGIC} format`)");
     let head_len = bytes
         .windows(2)
@@ -200,7 +213,7 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, String> {
         .ok_or_else(not_one)?;
     let this_build = format!("mca {} git {GIT_REVISION}", env!("CARGO_PKG_VERSION"));
     let writer = lines.get(1).copied().unwrap_or("an unknown build");
-    if format != FORMAT.to_string() || writer != this_build {
+    if format != FORMAT.to_string() || (this_build_only && writer != this_build) {
         return Err(format!(
             "written by {writer} (checkpoint format {format}), but this is {this_build} (format \
              {FORMAT}): a run continues only with the build that wrote its checkpoint, since only \

@@ -80,11 +80,15 @@ fn initial_guess(
 }
 
 /// The CG solve of [`StaticMethod::Cg`] and [`StaticMethod::CgBlockJacobi`].
+///
+/// Solves K x = b on the free degrees of freedom for b = `load` − K `x_p` (`load`: given
+/// generalised forces (F, M/R) per automaton, None for none), x = `x_p` on the fixed ones.
 pub(super) fn solve_cg(
     op: &StaticOperator,
     sample: &Sample,
     fixed: &[bool],
     x_p: &[f64],
+    load: Option<&[f64]>,
     params: &StaticParams,
 ) -> Result<Solution, CoreError> {
     let nd = op.n_dof();
@@ -94,6 +98,17 @@ pub(super) fn solve_cg(
 
     let modes = rigid_modes(sample, op.radius);
     let blocks = op.block_jacobi(fixed);
+    // a given load keeps only its part orthogonal to the rigid modes, which the stiffness cannot
+    // balance (the internal forces of a deformed state balance about its deformed shape, so
+    // their rotation component about the reference shape is of the order of the strain)
+    let load = load.map(|l| {
+        let mut l = l.to_vec();
+        mask(fixed, &mut l);
+        project(&modes, &mut l);
+        mask(fixed, &mut l);
+        l
+    });
+    let load = load.as_deref();
 
     let positions = &sample.positions;
     let coarse = match params.method {
@@ -137,6 +152,9 @@ pub(super) fn solve_cg(
     let mut y = vec![0.0; nd];
     op.apply_with(x_p, &mut y, &mut ws);
     let mut b: Vec<f64> = y.iter().map(|v| -v).collect();
+    if let Some(load) = load {
+        axpy(1.0, load, &mut b);
+    }
     mask(fixed, &mut b);
     let bnorm = pdot(&b, &b).sqrt();
     let (mut x, mut r) = initial_guess(op, sample, fixed, x_p, &b, &mut ws);
@@ -185,6 +203,9 @@ pub(super) fn solve_cg(
             let full: Vec<f64> = x.iter().zip(x_p).map(|(a, b)| a + b).collect();
             op.apply_with(&full, &mut y, &mut ws);
             r.iter_mut().zip(&y).for_each(|(ri, yi)| *ri = -yi);
+            if let Some(load) = load {
+                axpy(1.0, load, &mut r);
+            }
             mask(fixed, &mut r);
             relative = pdot(&r, &r).sqrt() / bnorm;
             if relative <= params.tolerance {
@@ -198,6 +219,9 @@ pub(super) fn solve_cg(
     op.apply_with(&full, &mut y, &mut ws);
     if bnorm > 0.0 {
         let mut rr: Vec<f64> = y.iter().map(|v| -v).collect();
+        if let Some(load) = load {
+            axpy(1.0, load, &mut rr);
+        }
         mask(fixed, &mut rr);
         relative = pdot(&rr, &rr).sqrt() / bnorm;
     }
@@ -219,10 +243,30 @@ pub(super) fn solve_cg(
         });
     }
     let top_force = sample.top.iter().map(|&a| -y[6 * a as usize + 2]).sum();
-    let lateral = (0..op.n).map(|i| [full[6 * i], full[6 * i + 1]]).collect();
+    let inv_r = 1.0 / op.radius;
+    let displacement = (0..op.n)
+        .map(|i| [full[6 * i], full[6 * i + 1], full[6 * i + 2]])
+        .collect();
+    let rotation = (0..op.n)
+        .map(|i| {
+            [
+                full[6 * i + 3] * inv_r,
+                full[6 * i + 4] * inv_r,
+                full[6 * i + 5] * inv_r,
+            ]
+        })
+        .collect();
+    // the mean stresses of the last application, the one at the solution
+    let mean_stress = if op.half_d != 0.0 {
+        ws.mean_stress.clone()
+    } else {
+        vec![0.0; op.n]
+    };
     Ok(Solution {
         top_force,
-        lateral,
+        displacement,
+        rotation,
+        mean_stress,
         iterations,
         relative_residual: relative,
     })

@@ -272,14 +272,60 @@ pub fn solve_modulus(
             reason: e.to_string(),
         })?;
     pool.install(|| solve_in_pool(sample, material, engine, params))
+        .map(|(r, _)| r)
 }
 
-/// What a method hands back: the top reaction (N), the (u_x, u_y) field, iterations, residual.
+/// [`solve_modulus`] that also returns the equilibrium field itself (the explicit run's
+/// elastic start builds its state from it: [`crate::compression::StaticStart`]).
+pub fn solve_field(
+    sample: &Sample,
+    material: &Material,
+    engine: &EngineParams,
+    params: &StaticParams,
+) -> Result<(StaticReport, ElasticField), CoreError> {
+    params.validate()?;
+    material.validate()?;
+    engine.validate()?;
+    if sample.top.is_empty() || sample.bottom.is_empty() {
+        return Err(CoreError::BadSample {
+            reason: "the sample has no loading layers".into(),
+        });
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(engine.numerics.threads)
+        .build()
+        .map_err(|e| CoreError::ThreadPool {
+            threads: engine.numerics.threads,
+            reason: e.to_string(),
+        })?;
+    pool.install(|| solve_in_pool(sample, material, engine, params))
+}
+
+/// What a method hands back: the top reaction (N), the field (displacements, rotations and the
+/// consistent mean stresses), iterations, residual.
 struct Solution {
     top_force: f64,
-    lateral: Vec<[f64; 2]>,
+    displacement: Vec<[f64; 3]>,
+    rotation: Vec<[f64; 3]>,
+    mean_stress: Vec<f64>,
     iterations: usize,
     relative_residual: f64,
+}
+
+/// The static equilibrium of a sample under the prescribed top displacement of
+/// [`StaticParams::strain`]: what [`solve_field`] returns besides the report. Linear in the
+/// strain for the CG methods (scale every array by ε/strain for another strain ε).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElasticField {
+    /// The applied nominal strain.
+    pub strain: f64,
+    /// Displacement u_i of every automaton from its unloaded position, m.
+    pub displacement: Vec<[f64; 3]>,
+    /// Rotation θ_i of every automaton, rad.
+    pub rotation: Vec<[f64; 3]>,
+    /// The consistent mean stress σm_i of every automaton (the fixed point of the normal law's
+    /// mean-stress coupling), Pa, tension-positive.
+    pub mean_stress: Vec<f64>,
 }
 
 fn solve_in_pool(
@@ -287,7 +333,7 @@ fn solve_in_pool(
     material: &Material,
     engine: &EngineParams,
     params: &StaticParams,
-) -> Result<StaticReport, CoreError> {
+) -> Result<(StaticReport, ElasticField), CoreError> {
     let start = Instant::now();
     let op = StaticOperator::new(sample, material, engine)?;
     let n = op.n_automata();
@@ -304,7 +350,7 @@ fn solve_in_pool(
     }
     let solution = match params.method {
         StaticMethod::Cg | StaticMethod::CgBlockJacobi => {
-            cg::solve_cg(&op, sample, &fixed, &x_p, params)?
+            cg::solve_cg(&op, sample, &fixed, &x_p, None, params)?
         }
         StaticMethod::DynamicRelaxation => {
             relax::solve_dynamic_relaxation(&op, sample, material, engine, &fixed, &x_p, params)?
@@ -313,8 +359,11 @@ fn solve_in_pool(
     let area = sample.nominal_area_m2();
     let stress = solution.top_force / area;
     let gauge = LateralGauge::middle_third(sample);
-    let lateral = gauge.strain_of_displacement(|a| solution.lateral[a as usize]);
-    Ok(StaticReport {
+    let lateral = gauge.strain_of_displacement(|a| {
+        let u = solution.displacement[a as usize];
+        [u[0], u[1]]
+    });
+    let report = StaticReport {
         e_eff_pa: stress / params.strain,
         nu_eff: lateral / params.strain,
         iterations: solution.iterations,
@@ -332,5 +381,66 @@ fn solve_in_pool(
         surface_rule: engine.model.surface_rule.name(),
         rotation_law: engine.model.rotation_law.name(),
         threads: engine.numerics.threads,
+    };
+    let field = ElasticField {
+        strain: params.strain,
+        displacement: solution.displacement,
+        rotation: solution.rotation,
+        mean_stress: solution.mean_stress,
+    };
+    Ok((report, field))
+}
+
+/// The relative residual of [`solve_correction`]: the correction is itself of the order of the
+/// strain times the field, so six digits of it leave far less than the field's own error.
+const CORRECTION_TOLERANCE: f64 = 1e-6;
+
+/// The correction δ = K⁻¹ F of a state near equilibrium whose internal forces and torques are
+/// `force` and `torque` (the loading layers' z fixed, as in [`solve_modulus`]): one Newton step
+/// with the linearised stiffness, F(u + δ) ≈ F(u) − K δ = 0. Always by the two-level CG
+/// (`params.method` aside). Returns δu, δθ and the consistent δσm as a field; its `strain` is 0.
+pub(crate) fn solve_correction(
+    sample: &Sample,
+    material: &Material,
+    engine: &EngineParams,
+    params: &StaticParams,
+    force: &[[f64; 3]],
+    torque: &[[f64; 3]],
+) -> Result<ElasticField, CoreError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(engine.numerics.threads)
+        .build()
+        .map_err(|e| CoreError::ThreadPool {
+            threads: engine.numerics.threads,
+            reason: e.to_string(),
+        })?;
+    pool.install(|| {
+        let op = StaticOperator::new(sample, material, engine)?;
+        let mut fixed = vec![false; op.n_dof()];
+        for &a in sample.bottom.iter().chain(&sample.top) {
+            fixed[6 * a as usize + 2] = true;
+        }
+        let inv_r = 1.0 / op.radius;
+        let mut load = vec![0.0; op.n_dof()];
+        for i in 0..op.n_automata() {
+            for k in 0..3 {
+                load[6 * i + k] = force[i][k];
+                load[6 * i + 3 + k] = torque[i][k] * inv_r;
+            }
+        }
+        let x_p = vec![0.0; op.n_dof()];
+        // a correction needs fewer digits than the field it corrects
+        let cg_params = StaticParams {
+            method: StaticMethod::Cg,
+            tolerance: params.tolerance.max(CORRECTION_TOLERANCE),
+            ..*params
+        };
+        let s = cg::solve_cg(&op, sample, &fixed, &x_p, Some(&load), &cg_params)?;
+        Ok(ElasticField {
+            strain: 0.0,
+            displacement: s.displacement,
+            rotation: s.rotation,
+            mean_stress: s.mean_stress,
+        })
     })
 }

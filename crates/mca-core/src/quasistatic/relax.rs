@@ -118,17 +118,20 @@ pub(super) fn solve_dynamic_relaxation(
         });
     }
     let a = &sim.state().automata;
-    let lateral = (0..op.n)
+    let displacement = (0..op.n)
         .map(|i| {
             [
                 a.position[i][0] - sample.positions[i][0],
                 a.position[i][1] - sample.positions[i][1],
+                a.position[i][2] - sample.positions[i][2],
             ]
         })
         .collect();
     Ok(Solution {
         top_force: sim.force_z_on(&sample.top),
-        lateral,
+        displacement,
+        rotation: a.rotation.clone(),
+        mean_stress: a.mean_stress.clone(),
         iterations: steps,
         relative_residual: relative,
     })
