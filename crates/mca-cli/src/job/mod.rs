@@ -466,6 +466,43 @@ mod tests {
         }
     }
 
+    /// A run with an elastic start says so in its summary (where the dynamics began, what was
+    /// skipped), reads back unchanged, and its moduli are the static solve's.
+    #[test]
+    fn an_elastic_start_is_in_the_summary_and_round_trips() {
+        let sets = [
+            "material.strength_pa=2e9",
+            "engine.friction=0",
+            "loading.static_start_fraction=0.9",
+        ];
+        let written = job(&sets).run(&mut mca_core::NoObserver).unwrap();
+        assert!(written.complete, "{:?}", written.error);
+        let e = written.explicit().unwrap();
+        let start = e
+            .elastic_start
+            .as_ref()
+            .expect("the run starts elastically");
+        // the first break lies beyond this scene's max strain, so the start is 0.9 × max_strain
+        assert!(
+            (start.start_strain / 0.002 - 0.9).abs() < 1e-12,
+            "{start:?}"
+        );
+        assert!(start.skipped_steps > 0 && start.residual < start.residual_linear);
+        let statics = job(&["run.solver=static"])
+            .run(&mut mca_core::NoObserver)
+            .unwrap();
+        assert_eq!(written.e_eff_pa, statics.e_eff_pa);
+        let text = written.to_json_text().unwrap();
+        let read: RunSummary = serde_json::from_str(&text).unwrap();
+        assert_eq!(read.to_json_text().unwrap(), text);
+        // the resolved scene keeps the key, so a rerun of it starts the same way
+        let scene = job(&sets).resolved.to_scene();
+        assert_eq!(
+            scene["loading"]["static_start_fraction"].as_float(),
+            Some(0.9)
+        );
+    }
+
     #[test]
     fn an_uncapped_friction_is_written_as_the_scene_writes_it() {
         let written = job(&[

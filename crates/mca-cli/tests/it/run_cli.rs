@@ -154,6 +154,10 @@ fn bad_scene_values_are_refused_before_anything_is_written() {
     );
     assert_input_error(&["engine.friction=-0.1"], "engine.friction");
     assert_input_error(&["engine.rotation_law=stiff"], "engine.rotation_law");
+    assert_input_error(
+        &["loading.static_start_fraction=1.5"],
+        "loading.static_start_fraction",
+    );
 }
 
 /// A scene in which pairs can break must state the friction of broken pairs (physics the paper

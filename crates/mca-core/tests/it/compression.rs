@@ -280,6 +280,10 @@ fn machine_free(s: &mca_core::Summary) -> mca_core::Summary {
     mca_core::Summary {
         wall_s: 0.0,
         automaton_steps_per_s: 0.0,
+        elastic_start: s.elastic_start.map(|e| mca_core::ElasticStart {
+            static_wall_s: 0.0,
+            ..e
+        }),
         ..s.clone()
     }
 }
@@ -292,51 +296,65 @@ fn machine_free(s: &mca_core::Summary) -> mca_core::Summary {
 fn a_resumed_run_is_bit_identical_to_the_uninterrupted_one() {
     let material = Material::zro2(2.0e9);
     let sample = fcc(4.0, 6.0, 0.3, 2);
-    let scene = CompressionScene {
-        velocity_m_s: 2.0,
-        max_strain: 0.08,
-        row_every_steps: 7,
-        progress_every_steps: 50,
-        ..CompressionScene::default()
-    };
-    let engine = EngineParams::default();
-    let new_run = || CompressionRun::new(&sample, &material, &engine, &scene).unwrap();
-    let mut plain = Recorder::default();
-    let reference = new_run().run(&mut plain);
-    assert!(reference.complete, "{:?}", reference.error);
-    let steps = reference.summary.steps;
-    let first_break_step = plain
-        .rows
-        .iter()
-        .find(|r| r.broken_pairs > 0)
-        .expect("the run fractures")
-        .step;
-    // an odd step between rows, one just after the first break, one late
-    let at = vec![steps / 5 + 3, first_break_step + 1, steps - 2];
-    let mut taker = Checkpointer {
-        at: at.clone(),
-        ..Checkpointer::default()
-    };
-    let with_checkpoints = new_run().run(&mut taker);
-    assert_eq!(taker.rows, plain.rows, "taking checkpoints changed the run");
-    assert_eq!(taker.taken.len(), at.len());
-    for checkpoint in taker.taken {
-        assert!(at.contains(&checkpoint.steps()));
-        let mut rows = checkpoint.rows().to_vec();
-        let mut rest = Recorder::default();
-        let resumed = new_run().resume(checkpoint, &mut rest).unwrap();
-        rows.extend(rest.rows);
-        assert_eq!(rows, plain.rows);
-        assert_eq!(resumed.stop, reference.stop);
+    // from rest, and with the elastic start (whose record is part of the checkpoint)
+    for static_start in [
+        None,
+        Some(mca_core::StaticStart {
+            fraction: 0.9,
+            params: mca_core::StaticParams::default(),
+        }),
+    ] {
+        let scene = CompressionScene {
+            velocity_m_s: 2.0,
+            max_strain: 0.08,
+            row_every_steps: 7,
+            progress_every_steps: 50,
+            static_start,
+            ..CompressionScene::default()
+        };
+        let engine = EngineParams::default();
+        let new_run = || CompressionRun::new(&sample, &material, &engine, &scene).unwrap();
+        let mut plain = Recorder::default();
+        let reference = new_run().run(&mut plain);
+        assert!(reference.complete, "{:?}", reference.error);
+        let steps = reference.summary.steps;
+        let first_break_step = plain
+            .rows
+            .iter()
+            .find(|r| r.broken_pairs > 0)
+            .expect("the run fractures")
+            .step;
+        // an odd step between rows, one just after the first break, one late
+        let at = vec![steps / 5 + 3, first_break_step + 1, steps - 2];
+        let mut taker = Checkpointer {
+            at: at.clone(),
+            ..Checkpointer::default()
+        };
+        let with_checkpoints = new_run().run(&mut taker);
+        assert_eq!(taker.rows, plain.rows, "taking checkpoints changed the run");
+        assert_eq!(taker.taken.len(), at.len());
+        for checkpoint in taker.taken {
+            assert!(at.contains(&checkpoint.steps()));
+            let mut rows = checkpoint.rows().to_vec();
+            let mut rest = Recorder::default();
+            let resumed = new_run().resume(checkpoint, &mut rest).unwrap();
+            rows.extend(rest.rows);
+            assert_eq!(rows, plain.rows);
+            assert_eq!(resumed.stop, reference.stop);
+            assert_eq!(
+                machine_free(&resumed.summary),
+                machine_free(&reference.summary)
+            );
+        }
         assert_eq!(
-            machine_free(&resumed.summary),
+            machine_free(&with_checkpoints.summary),
             machine_free(&reference.summary)
         );
+        assert_eq!(
+            reference.summary.elastic_start.is_some(),
+            static_start.is_some()
+        );
     }
-    assert_eq!(
-        machine_free(&with_checkpoints.summary),
-        machine_free(&reference.summary)
-    );
 }
 
 /// A checkpoint is continued only by a run of the same sample and time step.

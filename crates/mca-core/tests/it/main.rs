@@ -4,6 +4,7 @@
 mod compression;
 mod conservation;
 mod determinism;
+mod elastic_start;
 mod elasticity;
 mod extremes;
 mod helpers;
