@@ -206,7 +206,7 @@ fn main() -> Result<()> {
             let publish = out.is_none();
             let out =
                 out.unwrap_or_else(|| common::workspace_root().join("target/repro").join(&figure));
-            sweep_cost::run(&figure, &preset, &out, parallel(p), publish)
+            sweep_cost::run(&figure, &preset, &out, parallel(p), publish).map(drop)
         }
         Task::Replot { data, img } => {
             let docs = common::reports_dir();
@@ -445,6 +445,38 @@ mod tests {
         assert!(
             !fast.is_empty() && fast.iter().all(|e| *e > 0.0 && *e < 50.0),
             "{fast:?}"
+        );
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// The strength sweep's smoke preset runs to fracture and fits; `sweep-cost` then counts
+    /// its finished runs as measured with nothing left, and a removed result as a run still to
+    /// do, extrapolated from the finished ones of its size class.
+    #[test]
+    fn fig10_smoke_preset_and_its_cost() {
+        let out = std::env::temp_dir().join(format!("mca-xtask-fig10-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        super::porosity_figure::run(&super::porosity_figure::FIG10, "smoke", &out, 2, None)
+            .unwrap();
+        for file in ["data.csv", "fits.json", "fig10.png", "report.md"] {
+            let len = std::fs::metadata(out.join(file))
+                .map(|m| m.len())
+                .unwrap_or(0);
+            assert!(len > 0, "{file} missing or empty");
+        }
+        let md = super::sweep_cost::run("fig10", "smoke", &out, 2, false).unwrap();
+        assert!(md.contains("| 4 × 6 (C = 0.00–0.10) | 2 | 2 | 0 |"), "{md}");
+        assert!(md.contains("| 5 × 7 (C = 0.00–0.30) | 2 | 2 | 0 |"), "{md}");
+        assert!(
+            md.contains("**0.00 h** (0.0 s) extrapolated"),
+            "nothing left to run: {md}"
+        );
+        std::fs::remove_file(out.join("runs/c100_b4_s1.json")).unwrap();
+        let md = super::sweep_cost::run("fig10", "smoke", &out, 2, false).unwrap();
+        assert!(md.contains("| 4 × 6 (C = 0.00–0.10) | 2 | 1 | 0 |"), "{md}");
+        assert!(
+            !md.contains("(0.0 s) extrapolated") && md.contains(" s) extrapolated"),
+            "one run left, extrapolated: {md}"
         );
         std::fs::remove_dir_all(&out).unwrap();
     }

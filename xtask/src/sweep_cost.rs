@@ -79,7 +79,7 @@ pub fn run(
     out: &Path,
     parallel: usize,
     publish: bool,
-) -> Result<()> {
+) -> Result<String> {
     let (preset, preset_path) = Preset::load(figure, preset_name)?;
     let base_scene = preset.base_scene()?;
     let mut planned = Vec::new();
@@ -243,13 +243,14 @@ pub fn run(
     let p = parallel.max(1) as f64;
     writeln!(
         md,
-        "\nRun time: **{:.2} h measured**, {} extrapolated; at {parallel} runs at a time that is \
-         {} of wall time for the whole preset ({:.2} h of it already spent).",
+        "\nRun time: **{:.2} h** ({:.1} s) measured, {} extrapolated; at {parallel} runs at a \
+         time that is {} of wall time for the whole preset ({:.2} h of it already spent).",
         measured_total / 3600.0,
+        measured_total,
         if rest_total.is_nan() {
             "the rest cannot be".to_string()
         } else {
-            format!("**{:.2} h**", rest_total / 3600.0)
+            format!("**{:.2} h** ({:.1} s)", rest_total / 3600.0, rest_total)
         },
         if rest_total.is_nan() {
             "an unknown amount".to_string()
@@ -264,5 +265,5 @@ pub fn run(
         std::fs::write(&path, &md)?;
         eprintln!("wrote {}", path.display());
     }
-    Ok(())
+    Ok(md)
 }
