@@ -139,6 +139,9 @@ enum Task {
         /// The start strain as a fraction of the predicted first-break strain.
         #[arg(long, default_value_t = 0.9)]
         fraction: f64,
+        /// Run nothing: report the runs already on disk (of any build).
+        #[arg(long)]
+        report_only: bool,
     },
     /// What a figure preset's sweep has cost so far and what the rest will cost, per size class,
     /// from the runs on disk: measured, and an extrapolation of the rest (writes
@@ -193,9 +196,13 @@ fn main() -> Result<()> {
             fig11::run(&a.preset, &out, parallel(a.parallel), a.solver.as_deref())
         }
         Task::ReproduceAll(a) => reproduce_all(&a),
-        Task::StaticStartCheck { repro: a, fraction } => {
+        Task::StaticStartCheck {
+            repro: a,
+            fraction,
+            report_only,
+        } => {
             let out = out_dir(&a, "static-start");
-            static_start_check::run(&a.preset, fraction, &out, parallel(a.parallel))
+            static_start_check::run(&a.preset, fraction, &out, parallel(a.parallel), report_only)
         }
         Task::SweepCost {
             figure,
