@@ -208,7 +208,16 @@ pub fn run(
          | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     )?;
     // per (base, C): |Δ strength| of ramp and start, step shares saved, wall ratio
-    type Class = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+    type Class = (
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+    );
     let mut classes: BTreeMap<(u64, u64), Class> = BTreeMap::new();
     let mut missing = Vec::new();
     let mut unpassed = 0usize;
@@ -257,6 +266,8 @@ pub fn run(
         e.3.push(pct(start.strain_at_peak, rest.strain_at_peak).abs());
         e.4.push(saved);
         e.5.push(start.wall_s / rest.wall_s);
+        e.6.push(pct(ramp.strength, rest.strength));
+        e.7.push(pct(start.strength, rest.strength));
         let _ = start.skipped_steps;
     }
     if unpassed > 0 {
@@ -279,19 +290,21 @@ pub fn run(
         "\n## Per size and porosity\n\n\
          Mean |Δ| over the seeds. The fraction of steps saved is 1 − (steps with the elastic start) \
          / (steps from rest); the wall-time ratio includes the static solve.\n\n\
-         | base | C | samples | mean \\|Δ strength\\|, ramp × 1.5 | mean \\|Δ strength\\|, elastic start | mean \\|Δ strain at peak\\|, ramp | mean \\|Δ strain at peak\\|, start | steps saved | wall time start / rest |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+         | base | C | samples | mean \\|Δ strength\\|, ramp × 1.5 | mean \\|Δ strength\\|, elastic start | mean Δ strength, ramp / start | mean \\|Δ strain at peak\\|, ramp | mean \\|Δ strain at peak\\|, start | steps saved | wall time start / rest |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     )?;
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     for ((b, c), v) in &classes {
         writeln!(
             md,
-            "| {} | {:.2} | {} | {:.2} % | {:.2} % | {:.1} % | {:.1} % | {:.0} % | {:.2} |",
+            "| {} | {:.2} | {} | {:.2} % | {:.2} % | {:+.2} % / {:+.2} % | {:.1} % | {:.1} % | {:.0} % | {:.2} |",
             f64::from_bits(*b),
             f64::from_bits(*c),
             v.0.len(),
             mean(&v.0),
             mean(&v.1),
+            mean(&v.6),
+            mean(&v.7),
             mean(&v.2),
             mean(&v.3),
             100.0 * mean(&v.4),
@@ -305,12 +318,20 @@ pub fn run(
             .collect()
     };
     let (ramp_s, start_s) = (all(|v| &v.0), all(|v| &v.1));
+    let porous = |f: fn(&Class) -> &Vec<f64>| -> Vec<f64> {
+        classes
+            .iter()
+            .filter(|((_, c), _)| f64::from_bits(*c) > 0.0)
+            .flat_map(|(_, v)| f(v).iter().copied())
+            .collect()
+    };
     let within = |v: &[f64], tol: f64| v.iter().filter(|&&x| x <= tol).count();
     writeln!(
         md,
         "\nOver all {} samples: strength within 0.5 % of the run from rest for {} with the elastic \
          start and {} with the longer ramp; mean |Δ| {:.2} % (elastic start) against {:.2} % \
-         (longer ramp), largest {:.2} % against {:.2} %.",
+         (longer ramp), largest {:.2} % against {:.2} %; mean signed Δ over the porous samples \
+         {:+.2} % (elastic start) against {:+.2} % (longer ramp).",
         start_s.len(),
         within(&start_s, 0.5),
         within(&ramp_s, 0.5),
@@ -318,6 +339,8 @@ pub fn run(
         mean(&ramp_s),
         start_s.iter().copied().fold(0.0, f64::max),
         ramp_s.iter().copied().fold(0.0, f64::max),
+        mean(&porous(|v| &v.7)),
+        mean(&porous(|v| &v.6)),
     )?;
     common::write_report(out, &md)?;
     if preset_name == "quick" {
