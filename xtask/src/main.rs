@@ -326,10 +326,14 @@ choices have their own generated reports:
   brittle-study`).
 - [high-porosity.md](high-porosity.md): what sets the modulus at C ≥ 0.4 (`cargo xtask
   tail-study`).
+- [static-start.md](static-start.md): the elastic start of fracture runs against runs from
+  rest: strength, strain at the peak, steps saved (`cargo xtask static-start-check`).
 
 The whole Fig. 10 protocol (`--preset paper`: 14 porosities × 5 seeds at 20–40 µm, explicit
-dynamics) is many hours on two cores; it resumes after an interruption without redoing
-finished runs.
+dynamics at 2 m/s with the elastic start) takes hours on two cores; it resumes after an
+interruption without redoing finished runs, and `cargo xtask sweep-cost` reports what it has
+cost and what is left: [fig10-paper-cost.md](fig10-paper-cost.md), measured runs and an
+extrapolation of the rest, marked as such.
 ";
 
 fn porosity(spec: &porosity_figure::FigureSpec, a: ReproArgs) -> Result<()> {

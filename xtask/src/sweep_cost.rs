@@ -10,8 +10,9 @@
 //! class's height, since the loading velocity, the diameter and so the time step are the same).
 //! The total wall time assumes the sweep's `--parallel` runs at a time, each on one thread.
 //!
-//! It also reports the share of each finished run's steps spent before the first pair broke:
-//! the elastic part of the loading, which the quasi-static solver could compute instead.
+//! It also reports the share of each finished run's loading (in strain) before the first pair
+//! broke: the elastic part, which the elastic start (`loading.static_start_fraction`) takes from
+//! the static solver instead of stepping through it.
 //!
 //! For the default output directory it writes `docs/reports/<figure>-<preset>-cost.md`.
 
@@ -144,18 +145,36 @@ pub fn run(
     )?;
     writeln!(
         md,
-        "| size (base × height, d) | runs | finished | checkpointed | automata per run | steps per finished run | s per finished run | automaton-steps/s per run | steps before the first break | measured (run-h) | extrapolated rest (run-h) | rates from |\n\
+        "| size (base × height, d) | runs | finished | checkpointed | automata per run | steps per finished run | s per finished run | automaton-steps/s per run | strain share before the first break | measured (run-h) | extrapolated rest (run-h) | rates from |\n\
          | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     )?;
     let (mut measured_total, mut rest_total) = (0.0, 0.0);
+    let any_porous_finished = planned
+        .iter()
+        .any(|p| p.porosity > 0.0 && matches!(p.state, RunState::Complete { .. }));
+    let mut lower_bound = false;
     for runs in classes.values() {
         let (base, height) = (runs[0].base, runs[0].height);
         let own = rates(runs.iter().copied());
+        let porous_finished = runs
+            .iter()
+            .any(|p| p.porosity > 0.0 && matches!(p.state, RunState::Complete { .. }));
         let (rate, from) = match (own, all) {
-            (Some(r), _) => (Some(r), "this class"),
-            (None, Some(r)) => (Some(r), "all finished runs"),
+            (Some(r), _) if porous_finished => (Some(r), "this class"),
+            // a solid brick breaks at once after its first pair; a porous one goes on through
+            // a damage branch, so its steps are underestimated by the solid run's
+            (Some(r), _) => (
+                Some(r),
+                "this class, its solid run only (a lower bound for the porous runs)",
+            ),
+            (None, Some(r)) if any_porous_finished => (Some(r), "all finished runs"),
+            (None, Some(r)) => (
+                Some(r),
+                "all finished runs, solid only (a lower bound for the porous runs)",
+            ),
             (None, None) => (None, "none yet"),
         };
+        lower_bound |= !porous_finished;
         let (mut measured, mut rest) = (0.0, 0.0);
         let (mut finished, mut running) = (0, 0);
         let (mut steps, mut walls, mut shares) = (Vec::new(), Vec::new(), Vec::new());
@@ -259,6 +278,15 @@ pub fn run(
         },
         measured_total / p / 3600.0,
     )?;
+    if lower_bound && rest_total > 0.0 {
+        writeln!(
+            md,
+            "\nThe extrapolation is a **lower bound**: where a size class has no finished porous \
+             run its steps per run come from solid runs, and a porous brick goes on through a \
+             damage branch after its first break (docs/reports/static-start.md: with the elastic \
+             start a porous run takes up to 1.7 times the steps of the solid one of its size)."
+        )?;
+    }
     print!("{md}");
     if publish {
         let path = common::reports_dir().join(format!("{figure}-{preset_name}-cost.md"));
