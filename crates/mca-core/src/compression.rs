@@ -28,6 +28,7 @@ use crate::material::Material;
 use crate::observe::{Control, DiagramRow, Observer, Progress};
 use crate::quasistatic::{ElasticField, StaticParams, solve_field};
 use crate::simulation::{EngineParams, Simulation, SimulationSnapshot};
+use crate::state::{add, scale};
 use crate::step::StageTimers;
 
 /// Knobs of a compression run. Defaults: [`CompressionScene::default`].
@@ -737,14 +738,6 @@ impl Default for LoopProgress {
 /// Newton corrections of the elastic start's state (docs/model.md "Elastic start").
 const ELASTIC_START_NEWTON_STEPS: usize = 2;
 
-fn scale3(a: [f64; 3], s: f64) -> [f64; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-
-fn add3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
 /// The elastic start ([`StaticStart`]) of a fresh run: solves the static field, predicts the
 /// first-break strain from it, and sets the simulation to the elastic path at the start strain.
 /// Ok(None), with the simulation left at rest, when fracture is off or the start strain lies
@@ -763,24 +756,13 @@ fn start_on_elastic_path(
     let v = scene.velocity_m_s;
     let ramp_strain = 0.5 * v * ramp / h;
     let rest = sim.snapshot();
-    let static_params = StaticParams {
-        // the static solver's own pool: the results do not depend on it
-        ..st.params
-    };
-    let engine_static = EngineParams {
-        numerics: crate::simulation::Numerics {
-            threads: sim.threads(),
-            ..engine.numerics
-        },
-        ..*engine
-    };
-    let (report, field) = solve_field(sample, material, &engine_static, &static_params)?;
+    // on the engine's thread count (the static solve is bit-identical for any)
+    let (report, field) = solve_field(sample, material, engine, &st.params)?;
     // the criterion at the field's own strain; the stresses are linear in the strain
     crate::elastic_start::impose(
         sim.state_mut(),
         &sample.positions,
         &field,
-        1.0,
         0.0,
         material,
         engine,
@@ -802,16 +784,12 @@ fn start_on_elastic_path(
     }
     // the field grows with the strain, whose rate is v / h
     let strain_rate = v / h;
-    let scale = start_strain / field.strain;
+    let s = start_strain / field.strain;
     let mut at_start = ElasticField {
         strain: start_strain,
-        displacement: field
-            .displacement
-            .iter()
-            .map(|u| scale3(*u, scale))
-            .collect(),
-        rotation: field.rotation.iter().map(|t| scale3(*t, scale)).collect(),
-        mean_stress: field.mean_stress.iter().map(|s| s * scale).collect(),
+        displacement: field.displacement.iter().map(|u| scale(*u, s)).collect(),
+        rotation: field.rotation.iter().map(|t| scale(*t, s)).collect(),
+        mean_stress: field.mean_stress.iter().map(|m| m * s).collect(),
     };
     let mut kinetic = 0.0;
     let mut residuals = [f64::NAN; ELASTIC_START_NEWTON_STEPS + 1];
@@ -822,7 +800,6 @@ fn start_on_elastic_path(
             sim.state_mut(),
             &sample.positions,
             &at_start,
-            1.0,
             strain_rate / start_strain,
             material,
             engine,
@@ -834,16 +811,11 @@ fn start_on_elastic_path(
         }
         let a = &sim.state().automata;
         let delta = crate::quasistatic::solve_correction(
-            sample,
-            material,
-            &engine_static,
-            &static_params,
-            &a.force,
-            &a.torque,
+            sample, material, engine, &st.params, &a.force, &a.torque,
         )?;
         for i in 0..at_start.displacement.len() {
-            at_start.displacement[i] = add3(at_start.displacement[i], delta.displacement[i]);
-            at_start.rotation[i] = add3(at_start.rotation[i], delta.rotation[i]);
+            at_start.displacement[i] = add(at_start.displacement[i], delta.displacement[i]);
+            at_start.rotation[i] = add(at_start.rotation[i], delta.rotation[i]);
             at_start.mean_stress[i] += delta.mean_stress[i];
         }
     }

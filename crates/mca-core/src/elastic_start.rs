@@ -20,16 +20,15 @@ use crate::quasistatic::ElasticField;
 use crate::simulation::EngineParams;
 use crate::state::{PairState, State, add, cross, dot, norm, scale, sub};
 
-/// Sets `state` to the point of the elastic path where the field `field` is scaled by
-/// `field_scale` (the strain ε_s / `field.strain`), moving with the velocities of a strain rate
-/// `strain_rate_per_field` × `field.strain` per second (the field's rate of change per second,
-/// divided by the field). `x0` are the unloaded positions. Forces, torques and stresses are not
-/// touched: [`crate::Simulation::refresh_forces`] recomputes them from the histories.
+/// Sets `state` to the point of the elastic path where the field is `field` (at the strain
+/// `field.strain`), moving with the velocities `strain_rate_per_field` × the field (the strain
+/// rate divided by `field.strain`: under steady loading the field grows in proportion). `x0`
+/// are the unloaded positions. Forces, torques and stresses are not touched:
+/// [`crate::Simulation::refresh_forces`] recomputes them from the histories.
 pub(crate) fn impose(
     state: &mut State,
     x0: &[[f64; 3]],
     field: &ElasticField,
-    field_scale: f64,
     strain_rate_per_field: f64,
     material: &Material,
     engine: &EngineParams,
@@ -46,13 +45,13 @@ pub(crate) fn impose(
     let a = &mut state.automata;
     for i in 0..x0.len() {
         let (u, th) = (field.displacement[i], field.rotation[i]);
-        a.position[i] = add(x0[i], scale(u, field_scale));
-        a.rotation[i] = scale(th, field_scale);
+        a.position[i] = add(x0[i], u);
+        a.rotation[i] = th;
         a.velocity[i] = scale(u, strain_rate_per_field);
         a.angular_velocity[i] = scale(th, strain_rate_per_field);
     }
     let (x, theta) = (&a.position, &a.rotation);
-    let sm = |i: usize| field_scale * field.mean_stress[i];
+    let sm = |i: usize| field.mean_stress[i];
     let p = &mut state.pairs;
     for q in 0..p.first.len() {
         let (i, j) = (p.first[q] as usize, p.second[q] as usize);
