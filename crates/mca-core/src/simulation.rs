@@ -247,6 +247,17 @@ impl SimulationSnapshot {
     }
 }
 
+/// A rayon pool of `threads` workers, the engine's own (faer-style: no global pool).
+pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, CoreError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| CoreError::ThreadPool {
+            threads,
+            reason: e.to_string(),
+        })
+}
+
 /// A running simulation.
 pub struct Simulation {
     state: State,
@@ -300,13 +311,7 @@ impl Simulation {
             params.numerics.dt_s,
         )?;
         let state = State::new(sample, material, params.model.surface_rule)?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(params.numerics.threads)
-            .build()
-            .map_err(|e| CoreError::ThreadPool {
-                threads: params.numerics.threads,
-                reason: e.to_string(),
-            })?;
+        let pool = thread_pool(params.numerics.threads)?;
         let constants = StepConstants::new(
             material,
             state.radius,

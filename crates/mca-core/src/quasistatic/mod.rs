@@ -106,7 +106,7 @@ use mca_lattice::Sample;
 use crate::compression::LateralGauge;
 use crate::error::{CoreError, check};
 use crate::material::Material;
-use crate::simulation::EngineParams;
+use crate::simulation::{EngineParams, thread_pool};
 
 pub use operator::StaticOperator;
 
@@ -256,23 +256,7 @@ pub fn solve_modulus(
     engine: &EngineParams,
     params: &StaticParams,
 ) -> Result<StaticReport, CoreError> {
-    params.validate()?;
-    material.validate()?;
-    engine.validate()?;
-    if sample.top.is_empty() || sample.bottom.is_empty() {
-        return Err(CoreError::BadSample {
-            reason: "the sample has no loading layers".into(),
-        });
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(engine.numerics.threads)
-        .build()
-        .map_err(|e| CoreError::ThreadPool {
-            threads: engine.numerics.threads,
-            reason: e.to_string(),
-        })?;
-    pool.install(|| solve_in_pool(sample, material, engine, params))
-        .map(|(r, _)| r)
+    solve_field(sample, material, engine, params).map(|(report, _)| report)
 }
 
 /// [`solve_modulus`] that also returns the equilibrium field itself (the explicit run's
@@ -291,13 +275,7 @@ pub fn solve_field(
             reason: "the sample has no loading layers".into(),
         });
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(engine.numerics.threads)
-        .build()
-        .map_err(|e| CoreError::ThreadPool {
-            threads: engine.numerics.threads,
-            reason: e.to_string(),
-        })?;
+    let pool = thread_pool(engine.numerics.threads)?;
     pool.install(|| solve_in_pool(sample, material, engine, params))
 }
 
@@ -407,13 +385,7 @@ pub(crate) fn solve_correction(
     force: &[[f64; 3]],
     torque: &[[f64; 3]],
 ) -> Result<ElasticField, CoreError> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(engine.numerics.threads)
-        .build()
-        .map_err(|e| CoreError::ThreadPool {
-            threads: engine.numerics.threads,
-            reason: e.to_string(),
-        })?;
+    let pool = thread_pool(engine.numerics.threads)?;
     pool.install(|| {
         let op = StaticOperator::new(sample, material, engine)?;
         let mut fixed = vec![false; op.n_dof()];
