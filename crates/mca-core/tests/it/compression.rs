@@ -275,9 +275,11 @@ impl mca_core::Observer for Checkpointer {
     }
 }
 
-/// The summary without what measures the machine (wall time and the rate from it).
-fn machine_free(s: &mca_core::Summary) -> mca_core::Summary {
-    mca_core::Summary {
+/// The summary without what measures the machine (wall time and the rate from it), as its
+/// `Debug` text: every number printed exactly (shortest round-trip form), and a NaN field
+/// (e.g. the kinetic ratio of a run whose linear branch is static) equal to itself.
+fn machine_free(s: &mca_core::Summary) -> String {
+    let s = mca_core::Summary {
         wall_s: 0.0,
         automaton_steps_per_s: 0.0,
         elastic_start: s.elastic_start.map(|e| mca_core::ElasticStart {
@@ -285,7 +287,8 @@ fn machine_free(s: &mca_core::Summary) -> mca_core::Summary {
             ..e
         }),
         ..s.clone()
-    }
+    };
+    format!("{s:?}")
 }
 
 /// A run continued from a checkpoint ends exactly as the run that was not stopped: the same
