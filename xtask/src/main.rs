@@ -145,7 +145,8 @@ enum Task {
     },
     /// What a figure preset's sweep has cost so far and what the rest will cost, per size class,
     /// from the runs on disk: measured, and an extrapolation of the rest (writes
-    /// docs/reports/<figure>-<preset>-cost.md for the default output directory).
+    /// its report into docs/reports/ for the default output directory, e.g.
+    /// docs/reports/fig10-paper-cost.md).
     SweepCost {
         /// The figure whose preset is read (configs/repro/<figure>-<preset>.toml).
         #[arg(long, default_value = "fig10")]

@@ -14,7 +14,8 @@
 //! broke: the elastic part, which the elastic start (`loading.static_start_fraction`) takes from
 //! the static solver instead of stepping through it.
 //!
-//! For the default output directory it writes `docs/reports/<figure>-<preset>-cost.md`.
+//! For the default output directory it writes its report into docs/reports/, named after the
+//! figure and the preset (docs/reports/fig10-paper-cost.md for the defaults).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -289,7 +290,8 @@ pub fn run(
     }
     print!("{md}");
     if publish {
-        let path = common::reports_dir().join(format!("{figure}-{preset_name}-cost.md"));
+        let name = format!("{figure}-{preset_name}-cost");
+        let path = common::reports_dir().join(name + ".md");
         std::fs::write(&path, &md)?;
         eprintln!("wrote {}", path.display());
     }
