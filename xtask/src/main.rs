@@ -493,6 +493,30 @@ mod tests {
         std::fs::remove_dir_all(&out).unwrap();
     }
 
+    /// The elastic-start check's smoke preset runs its three ways per sample and reports them;
+    /// `--report-only` reads the same runs back into the same table.
+    #[test]
+    fn static_start_check_smoke_preset_reports_every_sample() {
+        let out = std::env::temp_dir().join(format!("mca-xtask-ssc-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        super::static_start_check::run("smoke", 0.9, &out, 2, false).unwrap();
+        let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+        for row in ["| 6 | 0.00 | 1 |", "| 6 | 0.30 | 1 |"] {
+            assert!(report.contains(row), "{row} missing: {report}");
+        }
+        assert!(!report.contains("left out"), "{report}");
+        super::static_start_check::run("smoke", 0.9, &out, 2, true).unwrap();
+        let again = std::fs::read_to_string(out.join("report.md")).unwrap();
+        let table = |r: &str| {
+            r.lines()
+                .filter(|l| l.starts_with("| 6 |"))
+                .map(str::to_string)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(table(&again), table(&report));
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
     #[test]
     fn fig9_smoke_preset_writes_every_output() {
         let out = std::env::temp_dir().join(format!("mca-xtask-fig9-{}", std::process::id()));
