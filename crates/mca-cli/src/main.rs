@@ -9,9 +9,20 @@
 use clap::{CommandFactory, Parser, Subcommand};
 use mca_cli::{commands, error};
 
+/// `mca --version`: the version, the commit and the source fingerprint (build.rs) that the sweep
+/// cache and checkpoints compare.
+const LONG_VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (git ",
+    env!("MCA_GIT_REVISION"),
+    ", sources ",
+    env!("MCA_SOURCE_FINGERPRINT"),
+    ")"
+);
+
 /// Movable cellular automaton simulations of porous brittle ceramics.
 #[derive(Parser)]
-#[command(name = "mca", version, about, propagate_version = true)]
+#[command(name = "mca", version = LONG_VERSION, about, propagate_version = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

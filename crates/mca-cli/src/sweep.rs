@@ -83,13 +83,14 @@ pub fn read_result(path: &Path) -> Option<RunSummary> {
 /// A finished result of this run: parses, is complete, has the id it should have and its
 /// overrides, was computed from the same fully resolved scene (every default in force, so a
 /// changed default or an edited base scene redoes the run) by the same program (version and
-/// git revision). The thread count is not compared: results do not depend on it.
+/// source fingerprint, so a commit that leaves the physics' sources alone keeps its results).
+/// The thread count is not compared: results do not depend on it.
 fn valid_result(path: &Path, run: &RunSpec, resolved: &ResolvedRun) -> Option<RunSummary> {
     let v = read_result(path)?;
     let same_scene = without_threads(serde_json::to_value(resolved.to_scene()).ok()?)
         == without_threads(v.scene.clone());
-    let same_program =
-        v.mca_version == env!("CARGO_PKG_VERSION") && v.git_revision == crate::job::GIT_REVISION;
+    let same_program = v.mca_version == env!("CARGO_PKG_VERSION")
+        && v.source_fingerprint == crate::job::SOURCE_FINGERPRINT;
     (v.complete
         && v.run_id.as_deref() == Some(run.id.as_str())
         && v.overrides.as_ref() == Some(&run.sets)
@@ -144,12 +145,12 @@ pub fn run_sweep(
         })
         .collect();
     eprintln!(
-        "sweep {}: {} of {} runs reused (same resolved scene, same program {} {}), {} to run",
+        "sweep {}: {} of {} runs reused (same resolved scene, same program mca {} sources {}), {} to run",
         dir.display(),
         runs.len() - todo.len(),
         runs.len(),
         env!("CARGO_PKG_VERSION"),
-        crate::job::GIT_REVISION,
+        crate::job::SOURCE_FINGERPRINT,
         todo.len()
     );
     let bar = if options.progress && std::io::stderr().is_terminal() {
@@ -495,6 +496,45 @@ velocity_m_s = 0.5
             s(&second).e_eff_pa,
             "another pore placement, another modulus"
         );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn results_are_keyed_on_the_source_fingerprint_not_the_commit() {
+        let dir = std::env::temp_dir().join(format!("mca-sweep-fp-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let base = Scene::parse(TINY, "tiny".into()).unwrap();
+        let runs = vec![RunSpec {
+            id: "solid".into(),
+            sets: vec![],
+        }];
+        let opts = SweepOptions {
+            parallel_runs: 1,
+            threads_per_run: 1,
+            progress: false,
+            checkpoint_every: None,
+        };
+        run_sweep(&base, &runs, &dir, &opts).unwrap();
+        let path = result_path(&dir, "solid");
+        let edit = |field: &str, value: &str| {
+            let mut v: Value =
+                serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            v[field] = Value::String(value.into());
+            std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+        };
+        let stamp = |p: &Path| std::fs::metadata(p).unwrap().modified().unwrap();
+        // written by another commit of the same sources: reused, file untouched
+        edit("git_revision", "0000000-other");
+        let before = stamp(&path);
+        let again = run_sweep(&base, &runs, &dir, &opts).unwrap();
+        assert_eq!(stamp(&path), before);
+        assert_eq!(again[0].complete().unwrap().git_revision, "0000000-other");
+        // written by a build of other sources: redone
+        edit("source_fingerprint", "0000000000000000");
+        let redone = run_sweep(&base, &runs, &dir, &opts).unwrap();
+        let s = redone[0].complete().unwrap();
+        assert_eq!(s.source_fingerprint, crate::job::SOURCE_FINGERPRINT);
+        assert_eq!(s.git_revision, crate::job::GIT_REVISION);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

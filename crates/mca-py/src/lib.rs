@@ -477,6 +477,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RunError", py.get_type::<RunError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("git_revision", mca_cli::job::GIT_REVISION)?;
+    m.add("source_fingerprint", mca_cli::job::SOURCE_FINGERPRINT)?;
     m.add_function(wrap_pyfunction!(build_sample, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(clusters, m)?)?;

@@ -289,6 +289,7 @@ impl Job {
             scene: self.scene_value(),
             mca_version: env!("CARGO_PKG_VERSION").to_string(),
             git_revision: GIT_REVISION.to_string(),
+            source_fingerprint: SOURCE_FINGERPRINT.to_string(),
             host: host_name(),
             written_utc: now_utc(),
             run_id: None,
@@ -307,10 +308,11 @@ impl Job {
             "# The fully resolved scene of a run: every value in force, defaults included.\n\
              # `mca run` on this file reproduces the run bit for bit.\n\
              # source: {}\n\
-             # mca {} ({}), written {} on {}\n\n{}",
+             # mca {} ({}, sources {}), written {} on {}\n\n{}",
             self.scene.source,
             env!("CARGO_PKG_VERSION"),
             GIT_REVISION,
+            SOURCE_FINGERPRINT,
             now_utc(),
             host_name(),
             toml::to_string(&self.resolved_scene()).unwrap_or_default()
@@ -325,6 +327,10 @@ impl Job {
 
 /// The git revision this program was built from (see build.rs).
 pub const GIT_REVISION: &str = env!("MCA_GIT_REVISION");
+
+/// The fingerprint of the sources that decide a run's numbers (see build.rs): equal
+/// fingerprints compute equal bits, so cached results and checkpoints are keyed on it.
+pub const SOURCE_FINGERPRINT: &str = env!("MCA_SOURCE_FINGERPRINT");
 
 /// Now, RFC 3339 UTC to the second.
 pub fn now_utc() -> String {

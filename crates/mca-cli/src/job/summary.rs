@@ -77,6 +77,11 @@ pub struct RunSummary {
     /// The git revision the program was built from (`<commit>`, `<commit>-dirty` or `unknown`).
     #[serde(default)]
     pub git_revision: String,
+    /// The fingerprint of the sources that decide a run's numbers (see the crate's build.rs):
+    /// what the sweep cache compares, since builds of other commits with the same physics
+    /// compute the same bits.
+    #[serde(default)]
+    pub source_fingerprint: String,
     /// The machine that computed it.
     #[serde(default)]
     pub host: String,

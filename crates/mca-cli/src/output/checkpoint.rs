@@ -6,8 +6,8 @@
 //! Layout: a short text header, then a binary payload.
 //!
 //! ```text
-//! MCA-CHECKPOINT format 2
-//! mca 0.1.0 git 5c92661
+//! MCA-CHECKPOINT format 3
+//! mca 0.1.0 sources 1f0c9a2b3d4e5f60 (git 5c92661)
 //! payload 123456 bytes crc32 89abcdef
 //!
 //! <payload: postcard encoding of the scene, the cadence, the output bookkeeping and the run>
@@ -17,9 +17,10 @@
 //! - Written atomically ([`write_atomic`]): the previous checkpoint stays in place, whole, until
 //!   the new one is complete on disk, so a kill at any moment leaves one valid checkpoint (or
 //!   none yet).
-//! - Continued only by the build that wrote it (same mca version and git revision): the
-//!   continuation is bit-identical only when the step is the same code, and the payload layout
-//!   follows the code's types. Another build's checkpoint is refused with both builds named.
+//! - Continued only by a build of the same sources (same mca version and source fingerprint,
+//!   see build.rs; the git revision is recorded for provenance only): the continuation is
+//!   bit-identical only when the step is the same code, and the payload layout follows the
+//!   code's types. Another build's checkpoint is refused with both builds named.
 //! - The payload's length and CRC-32 are checked before it is decoded: a truncated or corrupted
 //!   file is refused, never continued.
 //! - Every float is stored as its exact bits (postcard writes f64 little-endian as is).
@@ -32,7 +33,7 @@ use mca_core::RunCheckpoint;
 use serde::{Deserialize, Serialize};
 
 use crate::error::input_error;
-use crate::job::GIT_REVISION;
+use crate::job::{GIT_REVISION, SOURCE_FINGERPRINT};
 use crate::output::atomic::write_atomic;
 
 /// The checkpoint's name in a run directory.
@@ -40,7 +41,7 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.mca";
 
 const MAGIC: &str = "MCA-CHECKPOINT";
 /// The layout version of the header and payload; raised when either changes.
-const FORMAT: u32 = 2;
+const FORMAT: u32 = 3;
 /// The header is a few short lines; anything longer is not a checkpoint.
 const MAX_HEADER_BYTES: usize = 1024;
 
@@ -144,10 +145,18 @@ pub struct Checkpoint {
     pub run: RunCheckpoint,
 }
 
+/// What identifies a build for a continuation: its version and source fingerprint.
+fn this_build() -> String {
+    format!(
+        "mca {} sources {SOURCE_FINGERPRINT}",
+        env!("CARGO_PKG_VERSION")
+    )
+}
+
 fn header(payload: &[u8]) -> String {
     format!(
-        "{MAGIC} format {FORMAT}\nmca {} git {GIT_REVISION}\npayload {} bytes crc32 {:08x}\n\n",
-        env!("CARGO_PKG_VERSION"),
+        "{MAGIC} format {FORMAT}\n{} (git {GIT_REVISION})\npayload {} bytes crc32 {:08x}\n\n",
+        this_build(),
         payload.len(),
         crc32fast::hash(payload)
     )
@@ -211,9 +220,10 @@ fn decode_from(bytes: &[u8], this_build_only: bool) -> Result<Checkpoint, String
         .and_then(|l| l.strip_prefix(MAGIC))
         .and_then(|l| l.trim().strip_prefix("format "))
         .ok_or_else(not_one)?;
-    let this_build = format!("mca {} git {GIT_REVISION}", env!("CARGO_PKG_VERSION"));
+    let this_build = this_build();
     let writer = lines.get(1).copied().unwrap_or("an unknown build");
-    if format != FORMAT.to_string() || (this_build_only && writer != this_build) {
+    let writer_build = writer.split(" (git ").next().unwrap_or(writer);
+    if format != FORMAT.to_string() || (this_build_only && writer_build != this_build) {
         return Err(format!(
             "written by {writer} (checkpoint format {format}), but this is {this_build} (format \
              {FORMAT}): a run continues only with the build that wrote its checkpoint, since only \
@@ -287,17 +297,26 @@ mod tests {
         let payload = b"some payload bytes";
         let mut file = header(payload).into_bytes();
         file.extend_from_slice(payload);
-        // another build
+        // a build of other sources
         let other = String::from_utf8(file.clone()).unwrap().replacen(
-            &format!("git {GIT_REVISION}"),
-            "git 0000000",
+            &format!("sources {SOURCE_FINGERPRINT}"),
+            "sources 0000000000000000",
             1,
         );
         let e = decode(other.as_bytes()).unwrap_err();
         assert!(
-            e.contains("git 0000000") && e.contains("build that wrote"),
+            e.contains("sources 0000000000000000") && e.contains("build that wrote"),
             "{e}"
         );
+        // another commit of the same sources is the same build: it gets past the build check
+        // (and stops only at this test payload, which is not a run)
+        let other_commit = String::from_utf8(file.clone()).unwrap().replacen(
+            &format!("git {GIT_REVISION}"),
+            "git 0000000",
+            1,
+        );
+        let e = decode(other_commit.as_bytes()).unwrap_err();
+        assert!(e.contains("does not decode"), "{e}");
         // cut short
         let e = decode(&file[..file.len() - 3]).unwrap_err();
         assert!(e.contains("truncated"), "{e}");

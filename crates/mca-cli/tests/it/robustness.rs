@@ -67,7 +67,13 @@ fn rerunning_the_written_scene_reproduces_the_run_bit_for_bit() {
         "the resolved scene is a fixed point"
     );
     // provenance
-    for key in ["mca_version", "git_revision", "host", "written_utc"] {
+    for key in [
+        "mca_version",
+        "git_revision",
+        "source_fingerprint",
+        "host",
+        "written_utc",
+    ] {
         assert!(a[key].as_str().is_some_and(|s| !s.is_empty()), "{key}");
     }
     let text = std::fs::read_to_string(&scene).unwrap();
