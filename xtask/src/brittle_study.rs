@@ -101,6 +101,20 @@ const VARIANTS: &[Variant] = &[
         only: None,
     },
     Variant {
+        key: "base20mu0start",
+        label: "base 20, μ_f = 0, elastic start at 0.9 (the control of the start)",
+        sets: &["engine.friction=0", "loading.static_start_fraction=0.9"],
+        size: Some((20.0, 30.0)),
+        only: None,
+    },
+    Variant {
+        key: "base40mu0start",
+        label: "base 40 (the paper's size for 35–50 %), μ_f = 0, elastic start at 0.9",
+        sets: &["engine.friction=0", "loading.static_start_fraction=0.9"],
+        size: Some((40.0, 60.0)),
+        only: None,
+    },
+    Variant {
         key: "base20v05",
         label: "base 20, μ_f = 0, 0.5 m/s (the velocity check of the Fig. 10 subset)",
         sets: &["engine.friction=0", "loading.velocity_m_s=0.5"],
@@ -113,6 +127,10 @@ const VARIANTS: &[Variant] = &[
 /// variants used).
 type Plan = (f64, f64, Vec<f64>, Vec<u64>, Vec<&'static Variant>);
 
+/// The variants of the paper preset: the high-porosity bricks at the paper's size for 35–50 %,
+/// with the base-20 runs from rest and with the start as the controls of size and start.
+const PAPER_SIZE: [&str; 3] = ["base20mu0", "base20mu0start", "base40mu0start"];
+
 fn preset(name: &str) -> Result<Plan> {
     match name {
         "quick" => Ok((
@@ -120,7 +138,20 @@ fn preset(name: &str) -> Result<Plan> {
             15.0,
             vec![0.0, 0.1, 0.3, 0.5],
             vec![1, 2],
-            VARIANTS.iter().collect(),
+            VARIANTS
+                .iter()
+                .filter(|v| !v.key.ends_with("start"))
+                .collect(),
+        )),
+        "paper" => Ok((
+            40.0,
+            60.0,
+            vec![0.4, 0.5],
+            vec![1, 2],
+            VARIANTS
+                .iter()
+                .filter(|v| PAPER_SIZE.contains(&v.key))
+                .collect(),
         )),
         "smoke" => Ok((
             4.0,
@@ -133,7 +164,9 @@ fn preset(name: &str) -> Result<Plan> {
                 .take(2)
                 .collect(),
         )),
-        other => anyhow::bail!("--preset {other}: allowed values are \"quick\", \"smoke\""),
+        other => {
+            anyhow::bail!("--preset {other}: allowed values are \"quick\", \"paper\", \"smoke\"")
+        }
     }
 }
 
@@ -166,9 +199,31 @@ stop_strain_past_peak = inf
 friction = 0.3
 "#;
 
-/// The variants whose seed-1 diagrams are drawn: the defaults after and before, at base 10,
-/// and the defaults at base 20.
-const PLOTTED: [&str; 3] = ["mu0", "before", "base20mu0"];
+/// The variants whose seed-1 diagrams are drawn: the defaults after and before at base 10 and
+/// the defaults at base 20; the paper preset's base 20 and base 40 from the start.
+fn plotted(preset_name: &str) -> &'static [&'static str] {
+    match preset_name {
+        "paper" => &["base20mu0start", "base40mu0start"],
+        _ => &["mu0", "before", "base20mu0"],
+    }
+}
+
+/// The picture of a variant's diagrams: the quick preset's keep their published names.
+fn plot_name(preset_name: &str, key: &str) -> String {
+    match preset_name {
+        "quick" => format!("brittle_{key}"),
+        _ => format!("brittle_{preset_name}_{key}"),
+    }
+}
+
+/// Where a preset's report is published (the smoke preset's is not).
+fn published_report(preset_name: &str) -> Option<&'static str> {
+    match preset_name {
+        "quick" => Some("brittle-diagrams.md"),
+        "paper" => Some("brittle-paper-size.md"),
+        _ => None,
+    }
+}
 
 /// The porosities a variant runs: its own restriction, else the preset's.
 fn porosities_of<'a>(v: &'a Variant, all: &'a [f64]) -> &'a [f64] {
@@ -187,6 +242,7 @@ struct Outcome {
 /// Runs the study of `preset_name`, all its variants or only those in `only`.
 pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usize) -> Result<()> {
     let (base, height, porosities, seeds, mut variants) = preset(preset_name)?;
+    let preset_variants = variants.len();
     if let Some(keys) = only {
         for k in keys {
             anyhow::ensure!(
@@ -201,7 +257,7 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
         }
         variants.retain(|v| keys.iter().any(|k| k == v.key));
     }
-    let subset = only.is_some_and(|k| !k.is_empty()) && variants.len() < VARIANTS.len();
+    let subset = only.is_some_and(|k| !k.is_empty()) && variants.len() < preset_variants;
     std::fs::create_dir_all(out)?;
     let scene = Scene::parse(BASE_SCENE, "brittle-study".into())?;
     let mut runs = Vec::new();
@@ -312,10 +368,11 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
         }
     }
     // diagrams of seed 1, before and after
-    for key in PLOTTED {
+    for &key in plotted(preset_name) {
         let Some(v) = variants.iter().find(|v| v.key == key) else {
             continue;
         };
+        let name = plot_name(preset_name, key);
         let curves = porosities
             .iter()
             .filter_map(|&c| {
@@ -325,7 +382,7 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
             .collect();
         replot::write(
             out,
-            &format!("brittle_{key}"),
+            &name,
             replot::source(&format!(
                 "brittle-study --preset {preset_name}{variants_flag}"
             )),
@@ -334,23 +391,23 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
                 curves,
             }),
         )?;
-        writeln!(md, "\n![{}](brittle_{key}.png)", v.label)?;
+        writeln!(md, "\n![{}]({name}.png)", v.label)?;
     }
     common::write_report(out, &md)?;
-    if preset_name == "quick" {
+    if let Some(report) = published_report(preset_name) {
         let docs = common::reports_dir();
         let mut text = md.clone();
         replot::publish(out, |name| name.to_string(), &mut text)?;
         if subset {
             eprintln!(
                 "published the pictures of{variants_flag} in docs/reports/img; \
-                 docs/reports/brittle-diagrams.md needs every variant and was left alone \
+                 docs/reports/{report} needs every variant and was left alone \
                  (this run's table: {})",
                 out.join("report.md").display()
             );
         } else {
-            std::fs::write(docs.join("brittle-diagrams.md"), text)?;
-            eprintln!("wrote docs/reports/brittle-diagrams.md");
+            std::fs::write(docs.join(report), text)?;
+            eprintln!("wrote docs/reports/{report}");
         }
     }
     Ok(())

@@ -275,6 +275,12 @@ pub fn paper_modulus_eq15(c: f64) -> f64 {
     Law::normalised(LawKind::Power).value(c, &[0.7213, 1.9026])
 }
 
+/// The paper's Eq. 15 for the strength, σ/σ0 = (1 − C/0.7277)^1.9156 (Fig. 10a).
+pub fn paper_strength_eq15(c: f64) -> f64 {
+    use mca_fit::Model;
+    Law::normalised(LawKind::Power).value(c, &[0.7277, 1.9156])
+}
+
 /// A row of the report table: parameter · paper · ours ± stderr · ratio.
 pub fn table_rows(fit: &FitReport, paper: &[(&str, f64)]) -> String {
     let mut s = String::new();

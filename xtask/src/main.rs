@@ -19,6 +19,7 @@ mod savings;
 mod slurm_check;
 mod solver_check;
 mod static_start_check;
+mod strength_size;
 mod surface_study;
 mod sweep_cost;
 mod tail_study;
@@ -120,6 +121,9 @@ enum Task {
     /// What sets the modulus at high porosity: size convergence, load-free fragments,
     /// pore-free loading layers, the strain window of E (writes docs/reports/high-porosity.md).
     TailStudy(ReproArgs),
+    /// The strength against the brick size at C = 0.2 and 0.3 under the Fig. 10 protocol, each
+    /// over the solid of its size (writes docs/reports/strength-size.md).
+    StrengthSize(ReproArgs),
     /// `mca sweep` on a real single-node Slurm cluster started here (Debian's slurmctld, slurmd,
     /// munge; root): a 3-task array plus aggregate job against the unsharded sweep.
     SlurmCheck,
@@ -237,6 +241,10 @@ fn main() -> Result<()> {
         Task::TailStudy(a) => {
             let out = out_dir(&a, "tail-study");
             tail_study::run(&a.preset, &out)
+        }
+        Task::StrengthSize(a) => {
+            let out = out_dir(&a, "strength-size");
+            strength_size::run(&a.preset, &out, parallel(a.parallel))
         }
         Task::BrittleStudy { repro: a, variants } => {
             let out = out_dir(&a, "brittle-study");

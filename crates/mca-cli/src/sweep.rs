@@ -166,6 +166,11 @@ pub fn run_sweep(
     } else {
         ProgressBar::hidden()
     };
+    // without a terminal (nohup, Slurm, a CI log) a line per finished run instead of the bar,
+    // so a log shows where a long sweep is
+    let log_lines = options.progress && !std::io::stderr().is_terminal();
+    let started = std::time::Instant::now();
+    let finished = std::sync::atomic::AtomicUsize::new(runs.len() - todo.len());
     let failures = Mutex::new(Vec::new());
     // Plain threads pulling run indices, not a rayon pool: each simulation has its own rayon
     // pool, and a rayon worker blocked in another pool's `install` steals further sweep jobs
@@ -179,7 +184,22 @@ pub fn run_sweep(
                     let slot = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let Some(&k) = todo.get(slot) else { break };
                     let (run, scene, _) = &prepared[k];
-                    if let Err(e) = run_one(run, scene, dir, options.checkpoint_every) {
+                    let outcome = run_one(run, scene, dir, options.checkpoint_every);
+                    if log_lines {
+                        let done = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                        eprintln!(
+                            "sweep: run {} {} ({done}/{} runs, {:.0} s into this sweep)",
+                            run.id,
+                            if outcome.is_ok() {
+                                "finished"
+                            } else {
+                                "failed"
+                            },
+                            runs.len(),
+                            started.elapsed().as_secs_f64()
+                        );
+                    }
+                    if let Err(e) = outcome {
                         failures
                             .lock()
                             .expect("no panics while locked")
