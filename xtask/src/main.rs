@@ -10,6 +10,7 @@ mod fig11;
 mod fig6;
 mod fig7;
 mod fig8;
+mod memory;
 mod peer_bench;
 mod plot;
 mod porosity_figure;
@@ -127,6 +128,23 @@ enum Task {
     /// `mca sweep` on a real single-node Slurm cluster started here (Debian's slurmctld, slurmd,
     /// munge; root): a 3-task array plus aggregate job against the unsharded sweep.
     SlurmCheck,
+    /// Peak resident memory of `mca run` against the number of automata, and its slope in bytes
+    /// per automaton (writes docs/reports/memory.md for the default bases).
+    Memory {
+        /// Bases (d) of the solid bricks, height 1.5 × base.
+        #[arg(long, value_delimiter = ',')]
+        bases: Option<Vec<f64>>,
+        /// Threads of each run.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Output directory (default target/repro/memory; another one is not published).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Runs `mca run` with these arguments in process and prints the peak resident set (used by
+    /// `memory`, one fresh process per measured run).
+    #[command(hide = true)]
+    MemoryProbe(mca_cli::commands::run::RunArgs),
     /// mca's explicit step beside LAMMPS (Debian's `lammps`) on the same fcc brick, alternated in
     /// one window, with the ratios (writes docs/reports/peer-bench.md).
     PeerBench {
@@ -261,6 +279,18 @@ fn main() -> Result<()> {
             threads,
         ),
         Task::PeerBench { repeats } => peer_bench::run(repeats),
+        Task::Memory {
+            bases,
+            threads,
+            out,
+        } => memory::run(
+            bases.as_deref().unwrap_or(memory::DEFAULT_BASES),
+            threads,
+            &out.clone()
+                .unwrap_or_else(|| common::workspace_root().join("target/repro/memory")),
+            out.is_none(),
+        ),
+        Task::MemoryProbe(args) => memory::probe(args),
         Task::SlurmCheck => slurm_check::run_check(),
         Task::Tradeoff(a) => {
             let out = out_dir(&a, "tradeoff");

@@ -141,7 +141,10 @@ pub fn run(
             .strip_prefix(common::workspace_root())
             .unwrap_or(&preset_path)
             .display(),
-        out.display(),
+        // relative to the workspace when inside it, so the report names no machine's paths
+        out.strip_prefix(common::workspace_root())
+            .unwrap_or(out)
+            .display(),
         common::provenance(),
     )?;
     writeln!(
