@@ -145,6 +145,10 @@ enum Task {
     /// `memory`, one fresh process per measured run).
     #[command(hide = true)]
     MemoryProbe(mca_cli::commands::run::RunArgs),
+    /// Builds the sample of `mca sample` with these arguments in process and prints the peak
+    /// resident set (used by `memory`).
+    #[command(hide = true)]
+    MemorySampleProbe(mca_cli::commands::sample::SampleArgs),
     /// mca's explicit step beside LAMMPS (Debian's `lammps`) on the same fcc brick, alternated in
     /// one window, with the ratios (writes docs/reports/peer-bench.md).
     PeerBench {
@@ -291,6 +295,7 @@ fn main() -> Result<()> {
             out.is_none(),
         ),
         Task::MemoryProbe(args) => memory::probe(args),
+        Task::MemorySampleProbe(args) => memory::sample_probe(args),
         Task::SlurmCheck => slurm_check::run_check(),
         Task::Tradeoff(a) => {
             let out = out_dir(&a, "tradeoff");
@@ -362,9 +367,14 @@ choices have their own generated reports:
   rotation-study`).
 - [brittle-diagrams.md](brittle-diagrams.md): what shapes the post-peak branch: broken-pair
   friction, their shear and moment, loading velocity, rotation law, size (`cargo xtask
-  brittle-study`).
+  brittle-study`); [brittle-paper-size.md](brittle-paper-size.md): the same at the paper's
+  40 µm for C = 0.4 and 0.5, where the paper reports a quasi-viscous regime (`cargo xtask
+  brittle-study --preset paper`).
 - [high-porosity.md](high-porosity.md): what sets the modulus at C ≥ 0.4 (`cargo xtask
   tail-study`).
+- [strength-size.md](strength-size.md): the strength against the brick size at C = 0.2 and
+  0.3 under the Fig. 10 protocol, each over the solid of its size (`cargo xtask
+  strength-size`).
 - [static-start.md](static-start.md): the elastic start of fracture runs against runs from
   rest: strength, strain at the peak, steps saved (`cargo xtask static-start-check`).
 

@@ -30,7 +30,39 @@ struct Measured {
     automata: f64,
     pairs: f64,
     peak_rss_bytes: f64,
+    sample_peak_rss_bytes: f64,
     steps: f64,
+}
+
+/// Runs `xtask <subcommand> <args>` as a fresh process and reads its `peak_rss_kb` line.
+fn probe_kb(me: &Path, subcommand: &str, args: &[String]) -> Result<f64> {
+    let probe = Command::new(me)
+        .arg(subcommand)
+        .args(args)
+        .output()
+        .context("running the memory probe")?;
+    anyhow::ensure!(
+        probe.status.success(),
+        "{subcommand} failed: {}",
+        String::from_utf8_lossy(&probe.stderr)
+    );
+    let text = String::from_utf8_lossy(&probe.stdout);
+    text.lines()
+        .find_map(|l| l.strip_prefix("peak_rss_kb "))
+        .and_then(|v| v.trim().parse().ok())
+        .with_context(|| format!("{subcommand} printed no peak_rss_kb line"))
+}
+
+/// The least-squares slope and intercept of y against x.
+fn line(points: &[(f64, f64)]) -> (f64, f64) {
+    let n = points.len() as f64;
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let slope = sxy / sxx;
+    (slope, my - slope * mx)
 }
 
 /// Measures `bases` into `out`; `publish` writes docs/reports/memory.md when the bases are the
@@ -63,22 +95,22 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
             "--set".into(),
             format!("engine.threads={threads}"),
         ];
-        let probe = Command::new(&me)
-            .arg("memory-probe")
-            .args(&args)
-            .output()
-            .context("running the memory probe")?;
-        anyhow::ensure!(
-            probe.status.success(),
-            "the run of base {base} failed: {}",
-            String::from_utf8_lossy(&probe.stderr)
-        );
-        let text = String::from_utf8_lossy(&probe.stdout);
-        let kb: f64 = text
-            .lines()
-            .find_map(|l| l.strip_prefix("peak_rss_kb "))
-            .and_then(|v| v.trim().parse().ok())
-            .with_context(|| format!("the probe printed no peak_rss_kb line: {text}"))?;
+        let kb = probe_kb(&me, "memory-probe", &args)
+            .with_context(|| format!("the run of base {base}"))?;
+        // the sample alone (`mca sample`): what building it costs before the state exists
+        let sample_kb = probe_kb(
+            &me,
+            "memory-sample-probe",
+            &[
+                args[0].clone(),
+                "--json".into(),
+                "--set".into(),
+                format!("sample.base={base}"),
+                "--set".into(),
+                format!("sample.height={}", 1.5 * base),
+            ],
+        )
+        .with_context(|| format!("the sample of base {base}"))?;
         let summary: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
         let num = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
@@ -87,6 +119,7 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
             automata: num("n_automata"),
             pairs: num("n_pairs"),
             peak_rss_bytes: 1024.0 * kb,
+            sample_peak_rss_bytes: 1024.0 * sample_kb,
             steps: num("steps"),
         };
         eprintln!(
@@ -96,19 +129,18 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
         );
         rows.push(m);
     }
-    let n = rows.len() as f64;
-    let (sx, sy) = rows.iter().fold((0.0, 0.0), |a, r| {
-        (a.0 + r.automata, a.1 + r.peak_rss_bytes)
-    });
-    let (mx, my) = (sx / n, sy / n);
-    let sxx: f64 = rows.iter().map(|r| (r.automata - mx).powi(2)).sum();
-    let sxy: f64 = rows
-        .iter()
-        .map(|r| (r.automata - mx) * (r.peak_rss_bytes - my))
-        .sum();
-    let slope = sxy / sxx;
-    let intercept = my - slope * mx;
-
+    let (slope, intercept) = line(
+        &rows
+            .iter()
+            .map(|r| (r.automata, r.peak_rss_bytes))
+            .collect::<Vec<_>>(),
+    );
+    let (sample_slope, _) = line(
+        &rows
+            .iter()
+            .map(|r| (r.automata, r.sample_peak_rss_bytes))
+            .collect::<Vec<_>>(),
+    );
     let mut md = String::new();
     writeln!(
         md,
@@ -119,9 +151,10 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
          (`xtask memory-probe`: the CLI's run code in process); the peak resident set is that \
          process's high-water mark (`VmHWM`). The slope is the \
          least-squares line through the rows: what one more automaton costs, whatever the run \
-         allocates (sample building, state, step workspace, outputs).\n\n\
-         | base (d) | automata | pairs | steps | peak RSS (MiB) | bytes per automaton |\n\
-         | --- | --- | --- | --- | --- | --- |",
+         allocates (sample building, state, step workspace, outputs). Beside it, the peak of \
+         `mca sample` on the same brick (building the sample alone, measured the same way).\n\n\
+         | base (d) | automata | pairs | steps | peak RSS of the run (MiB) | bytes per automaton | peak RSS of the sample alone (MiB) |\n\
+         | --- | --- | --- | --- | --- | --- | --- |",
         if bases == DEFAULT_BASES {
             String::new()
         } else {
@@ -139,28 +172,38 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
     for r in &rows {
         writeln!(
             md,
-            "| {} | {:.0} | {:.0} | {:.0} | {:.1} | {:.0} |",
+            "| {} | {:.0} | {:.0} | {:.0} | {:.1} | {:.0} | {:.1} |",
             r.base,
             r.automata,
             r.pairs,
             r.steps,
             r.peak_rss_bytes / 1048576.0,
-            r.peak_rss_bytes / r.automata
+            r.peak_rss_bytes / r.automata,
+            r.sample_peak_rss_bytes / 1048576.0
         )?;
     }
     writeln!(
         md,
         "\n**Slope: {:.0} bytes ({:.2} KB) per automaton**, intercept {:.1} MiB (the binary, \
-         the thread pools and the fixed buffers).",
+         the thread pools and the fixed buffers). The sample alone: {:.0} bytes per automaton.",
         slope,
         slope / 1000.0,
-        intercept / 1048576.0
+        intercept / 1048576.0,
+        sample_slope
     )?;
     common::write_report(out, &md)?;
     if bases == DEFAULT_BASES && publish {
         std::fs::write(common::reports_dir().join("memory.md"), &md)?;
         eprintln!("wrote docs/reports/memory.md");
     }
+    Ok(())
+}
+
+/// `xtask memory-sample-probe <mca sample arguments>`: builds the sample in this process (the
+/// CLI's `mca sample`) and prints the peak resident set, as [`probe`] does for a run.
+pub fn sample_probe(args: mca_cli::commands::sample::SampleArgs) -> Result<()> {
+    mca_cli::commands::sample::execute(args)?;
+    println!("peak_rss_kb {}", peak_rss_kb()?);
     Ok(())
 }
 

@@ -152,6 +152,36 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         }
         writeln!(md)?;
     }
+    // how fast the ratio converges: its change from one base to the next larger one
+    let ratio = |base: f64, c: f64| {
+        let sigma0 = by_id[run_id(base, 0.0, 1).as_str()].strength_pa;
+        plan.seeds
+            .iter()
+            .map(|&s| by_id[run_id(base, c, s).as_str()].strength_pa / sigma0)
+            .sum::<f64>()
+            / plan.seeds.len() as f64
+    };
+    let mut ascending = plan.bases.clone();
+    ascending.sort_by(f64::total_cmp);
+    writeln!(
+        md,
+        "\nChange of σ/σ0 from one base to the next larger one (a converged size changes it by \
+         no more than the seed scatter):\n"
+    )?;
+    for &c in &plan.porosities {
+        let steps: Vec<String> = ascending
+            .windows(2)
+            .map(|w| {
+                format!(
+                    "{} → {}: {:+.4}",
+                    w[0],
+                    w[1],
+                    ratio(w[1], c) - ratio(w[0], c)
+                )
+            })
+            .collect();
+        writeln!(md, "- C = {c}: {}", steps.join(", "))?;
+    }
     let not_passed = results
         .iter()
         .filter_map(|r| r.complete())
