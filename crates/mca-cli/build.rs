@@ -3,7 +3,8 @@
 //! - `MCA_GIT_REVISION`: the git revision the binary is built from, `<commit>` or
 //!   `<commit>-dirty`, or `unknown` outside a git checkout or without git;
 //! - `MCA_SOURCE_FINGERPRINT`: a 64-bit FNV-1a hash of every source that decides a run's numbers
-//!   (the crates a run goes through, the lock file, the compiler and the target). Two builds with
+//!   (the crates a run goes through, the locked versions of their dependencies, the compiler and
+//!   the target). Two builds with
 //!   the same fingerprint compute the same bits, whatever else changed in the repository (docs,
 //!   reports, xtask, tests), so the sweep cache and checkpoints key on it rather than on the
 //!   commit: a reproduction that takes hours survives a commit that does not touch the physics.
@@ -27,8 +28,76 @@ const RESULT_CRATES: [&str; 4] = [
     "crates/mca-cli",
 ];
 
-/// Loose files of the workspace that also decide them (dependency versions, the embedded scene).
-const RESULT_FILES: [&str; 3] = ["Cargo.toml", "Cargo.lock", "configs/default.toml"];
+/// Loose files of the workspace that also decide them (the profiles, the embedded scene). Of
+/// Cargo.lock only the packages this crate depends on count ([`lock_closure`]): a dependency
+/// added to xtask or the Python package changes no run.
+const RESULT_FILES: [&str; 2] = ["Cargo.toml", "configs/default.toml"];
+
+/// The `[[package]]` entries of Cargo.lock that `root_package` depends on, itself included,
+/// as text in a fixed order (the lock file's own, sorted by name and version).
+fn lock_field<'a>(block: &'a str, key: &str) -> Option<&'a str> {
+    block.lines().find_map(|l| {
+        l.strip_prefix(key)
+            .and_then(|r| r.trim().strip_prefix('='))
+            .map(|v| v.trim().trim_matches('"'))
+    })
+}
+
+fn lock_closure(lock: &str, root_package: &str) -> String {
+    struct Entry<'a> {
+        name: &'a str,
+        version: &'a str,
+        deps: Vec<(&'a str, Option<&'a str>)>,
+        text: &'a str,
+    }
+    let entries: Vec<Entry> = lock
+        .split("[[package]]")
+        .skip(1)
+        .filter_map(|block| {
+            let deps = block
+                .split_once("dependencies = [")
+                .map(|(_, rest)| rest.split(']').next().unwrap_or(""))
+                .unwrap_or("")
+                .lines()
+                .filter_map(|l| {
+                    let l = l.trim().trim_end_matches(',').trim_matches('"');
+                    let mut words = l.split_whitespace();
+                    Some((words.next()?, words.next()))
+                })
+                .collect();
+            Some(Entry {
+                name: lock_field(block, "name")?,
+                version: lock_field(block, "version")?,
+                deps,
+                text: block,
+            })
+        })
+        .collect();
+    let mut keep = vec![false; entries.len()];
+    let mut todo: Vec<usize> = entries
+        .iter()
+        .position(|e| e.name == root_package)
+        .into_iter()
+        .collect();
+    while let Some(k) = todo.pop() {
+        if std::mem::replace(&mut keep[k], true) {
+            continue;
+        }
+        for &(name, version) in &entries[k].deps {
+            for (j, e) in entries.iter().enumerate() {
+                if e.name == name && version.is_none_or(|v| v == e.version) && !keep[j] {
+                    todo.push(j);
+                }
+            }
+        }
+    }
+    entries
+        .iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(e, _)| e.text)
+        .collect()
+}
 
 fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -63,6 +132,14 @@ fn source_fingerprint(root: &Path) -> String {
     files.extend(RESULT_FILES.iter().map(|f| root.join(f)));
     files.sort();
     let mut hash = 0xcbf2_9ce4_8422_2325_u64;
+    let lock_path = root.join("Cargo.lock");
+    if let Ok(lock) = std::fs::read_to_string(&lock_path) {
+        fnv1a(
+            &mut hash,
+            lock_closure(&lock, env!("CARGO_PKG_NAME")).as_bytes(),
+        );
+        println!("cargo:rerun-if-changed={}", lock_path.display());
+    }
     for file in &files {
         let Ok(bytes) = std::fs::read(file) else {
             continue;
