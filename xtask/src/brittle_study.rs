@@ -187,7 +187,7 @@ fn preset(name: &str) -> Result<Plan> {
 /// value, the study's baseline; the shipped scenes use 0), loaded at 2 m/s until the stress
 /// falls below 40 % of the peak (so the half-peak point
 /// is always inside the diagram) or 6 % strain.
-const BASE_SCENE: &str = r#"
+pub(crate) const BASE_SCENE: &str = r#"
 [sample]
 packing = "fcc"
 diameter_m = 1e-6

@@ -6,6 +6,7 @@
 
 mod brittle_study;
 mod common;
+mod contact_check;
 mod fig11;
 mod fig6;
 mod fig7;
@@ -125,6 +126,9 @@ enum Task {
     /// The strength against the brick size at C = 0.2 and 0.3 under the Fig. 10 protocol, each
     /// over the solid of its size (writes docs/reports/strength-size.md).
     StrengthSize(ReproArgs),
+    /// Whether new contacts would matter after the peak: the automata pairs closer than one
+    /// diameter that the fixed pair list does not hold (writes docs/reports/new-contacts.md).
+    ContactCheck(ReproArgs),
     /// `mca sweep` on a real single-node Slurm cluster started here (Debian's slurmctld, slurmd,
     /// munge; root): a 3-task array plus aggregate job against the unsharded sweep.
     SlurmCheck,
@@ -263,6 +267,10 @@ fn main() -> Result<()> {
         Task::TailStudy(a) => {
             let out = out_dir(&a, "tail-study");
             tail_study::run(&a.preset, &out)
+        }
+        Task::ContactCheck(a) => {
+            let out = out_dir(&a, "contact-check");
+            contact_check::run(&a.preset, &out)
         }
         Task::StrengthSize(a) => {
             let out = out_dir(&a, "strength-size");
