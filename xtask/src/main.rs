@@ -383,6 +383,8 @@ choices have their own generated reports:
 - [strength-size.md](strength-size.md): the strength against the brick size at C = 0.2 and
   0.3 under the Fig. 10 protocol, each over the solid of its size (`cargo xtask
   strength-size`).
+- [new-contacts.md](new-contacts.md): the contacts a neighbour search would add after the
+  peak, which the fixed pair list leaves out (`cargo xtask contact-check`).
 - [static-start.md](static-start.md): the elastic start of fracture runs against runs from
   rest: strength, strain at the peak, steps saved (`cargo xtask static-start-check`).
 
