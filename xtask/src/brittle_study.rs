@@ -137,12 +137,10 @@ type Plan = (f64, f64, Vec<f64>, Vec<u64>, Vec<&'static Variant>);
 /// The variants of the paper preset: the high-porosity bricks at the paper's size for 35–50 %,
 /// with the base-20 runs from rest and with the start as the controls of size and start, and
 /// the reference code's friction at C = 0.5.
-const PAPER_SIZE: [&str; 4] = [
-    "base20mu0",
-    "base20mu0start",
-    "base40mu0start",
-    "base40mu03start",
-];
+const PAPER_SIZE: [&str; 4] = ["base20mu0", PAPER_ONLY[0], PAPER_ONLY[1], PAPER_ONLY[2]];
+
+/// The variants only the paper preset runs (the quick preset runs every other one).
+const PAPER_ONLY: [&str; 3] = ["base20mu0start", "base40mu0start", "base40mu03start"];
 
 fn preset(name: &str) -> Result<Plan> {
     match name {
@@ -153,7 +151,7 @@ fn preset(name: &str) -> Result<Plan> {
             vec![1, 2],
             VARIANTS
                 .iter()
-                .filter(|v| !v.key.ends_with("start"))
+                .filter(|v| !PAPER_ONLY.contains(&v.key))
                 .collect(),
         )),
         "paper" => Ok((
