@@ -292,17 +292,7 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
         }
     }
     let (results, wall) = common::sweep_runs(&scene, &runs, out, parallel)?;
-    let missing: Vec<&str> = results
-        .iter()
-        .filter(|r| r.complete().is_none())
-        .map(|r| r.run_id.as_str())
-        .collect();
-    anyhow::ensure!(
-        missing.is_empty(),
-        "{} runs did not complete ({}); no report written (rerun to retry them)",
-        missing.len(),
-        missing.join(", ")
-    );
+    common::ensure_complete(&results)?;
     let mut outcome = std::collections::BTreeMap::new();
     for (id, r) in results
         .iter()

@@ -191,6 +191,23 @@ pub fn sweep_runs(
     Ok((results, start.elapsed().as_secs_f64()))
 }
 
+/// Refuses to go on to a report when any run of the sweep is not complete, naming them: a
+/// report is never written from part of its runs.
+pub fn ensure_complete(results: &[SweepResult]) -> Result<()> {
+    let missing: Vec<&str> = results
+        .iter()
+        .filter(|r| r.complete().is_none())
+        .map(|r| r.run_id.as_str())
+        .collect();
+    anyhow::ensure!(
+        missing.is_empty(),
+        "{} runs did not complete ({}); no report written (rerun to retry them)",
+        missing.len(),
+        missing.join(", ")
+    );
+    Ok(())
+}
+
 fn cached(out: &Path, runs: &[RunSpec]) -> usize {
     runs.iter()
         .filter(|r| mca_cli::sweep::result_path(out, &r.id).exists())

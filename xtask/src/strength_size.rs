@@ -86,17 +86,7 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         .iter()
         .filter_map(|r| Some((r.run_id.as_str(), r.complete()?)))
         .collect();
-    let missing: Vec<&str> = runs
-        .iter()
-        .map(|r| r.id.as_str())
-        .filter(|id| !by_id.contains_key(id))
-        .collect();
-    anyhow::ensure!(
-        missing.is_empty(),
-        "{} runs did not complete ({}); no report written (rerun to retry them)",
-        missing.len(),
-        missing.join(", ")
-    );
+    common::ensure_complete(&results)?;
     common::write_runs_csv(&out.join("data.csv"), &results)?;
 
     let scene_file = fig10_path
