@@ -118,17 +118,23 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         rule.push_str(" --- | --- | --- |");
     }
     writeln!(md, "{header}\n{rule}")?;
+    let strength = |base: f64, c: f64, seed: u64| by_id[run_id(base, c, seed).as_str()].strength_pa;
+    // σ/σ0 of a base and porosity: the mean over the seeds over the solid of that base
+    let ratio = |base: f64, c: f64| {
+        let mean = plan
+            .seeds
+            .iter()
+            .map(|&s| strength(base, c, s))
+            .sum::<f64>()
+            / plan.seeds.len() as f64;
+        mean / strength(base, 0.0, 1)
+    };
     for &base in &plan.bases {
         let sigma0 = by_id[run_id(base, 0.0, 1).as_str()].strength_pa;
         write!(md, "| {base} | {:.0} |", sigma0 / 1e6)?;
         for &c in &plan.porosities {
-            let strengths: Vec<f64> = plan
-                .seeds
-                .iter()
-                .map(|&s| by_id[run_id(base, c, s).as_str()].strength_pa)
-                .collect();
-            let mean = strengths.iter().sum::<f64>() / strengths.len() as f64;
-            let ratio = mean / sigma0;
+            let strengths: Vec<f64> = plan.seeds.iter().map(|&s| strength(base, c, s)).collect();
+            let ratio = ratio(base, c);
             write!(
                 md,
                 " {} | {ratio:.4} | {:+.1} % |",
@@ -143,14 +149,6 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
         writeln!(md)?;
     }
     // how fast the ratio converges: its change from one base to the next larger one
-    let ratio = |base: f64, c: f64| {
-        let sigma0 = by_id[run_id(base, 0.0, 1).as_str()].strength_pa;
-        plan.seeds
-            .iter()
-            .map(|&s| by_id[run_id(base, c, s).as_str()].strength_pa / sigma0)
-            .sum::<f64>()
-            / plan.seeds.len() as f64
-    };
     let mut ascending = plan.bases.clone();
     ascending.sort_by(f64::total_cmp);
     writeln!(
