@@ -51,7 +51,7 @@ fn count(state: &State) -> Contacts {
         .pairs
         .first
         .iter()
-        .zip(&state.pairs.second)
+        .zip(state.pairs.second.iter())
         .map(|(&a, &b)| (a.min(b), a.max(b)))
         .collect();
     let cell = |p: &[f64; 3]| {

@@ -21,7 +21,6 @@ use crate::replot;
 struct FirstCrack<'a> {
     path: std::path::PathBuf,
     reference: &'a [[f64; 3]],
-    lines: &'a [[u32; 2]],
     at_strain: Option<f64>,
     error: Option<std::io::Error>,
 }
@@ -30,7 +29,7 @@ impl Observer for FirstCrack<'_> {
     fn progress(&mut self, p: &Progress, state: &State) -> Control {
         if self.at_strain.is_none() && p.broken_pairs > 0 {
             self.at_strain = Some(p.strain);
-            if let Err(e) = write_state_vtu(&self.path, state, self.reference, self.lines) {
+            if let Err(e) = write_state_vtu(&self.path, state, self.reference) {
                 self.error = Some(e);
                 return Control::Stop;
             }
@@ -69,14 +68,10 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
         // locate the first break to within 20 steps
         job.resolved.loading.progress_every_steps = 20;
         let sample = &job.sample;
-        let lines: Vec<[u32; 2]> = (0..sample.pairs.len())
-            .map(|p| [sample.pairs.first[p], sample.pairs.second[p]])
-            .collect();
         let tag = format!("c{:02}", (100.0 * c).round() as u32);
         let mut observer = FirstCrack {
             path: out.join(format!("{tag}_first_crack.vtu")),
             reference: &sample.positions,
-            lines: &lines,
             at_strain: None,
             error: None,
         };
@@ -100,7 +95,6 @@ pub fn run(preset_name: &str, out: &Path) -> Result<()> {
             &out.join(format!("{tag}_after_peak.vtu")),
             &end,
             &sample.positions,
-            &lines,
         )?;
         let rendered = [
             (format!("{tag}_first_crack.vtu"), "first crack"),

@@ -31,6 +31,8 @@ struct Measured {
     pairs: f64,
     peak_rss_bytes: f64,
     sample_peak_rss_bytes: f64,
+    /// The state and step workspace alone (`Simulation::memory_bytes`), per automaton.
+    state_bytes_per_automaton: f64,
     steps: f64,
 }
 
@@ -121,6 +123,7 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
             peak_rss_bytes: 1024.0 * kb,
             sample_peak_rss_bytes: 1024.0 * sample_kb,
             steps: num("steps"),
+            state_bytes_per_automaton: num("memory_bytes_per_automaton"),
         };
         eprintln!(
             "base {base}: {} automata, peak RSS {:.1} MiB",
@@ -152,9 +155,11 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
          process's high-water mark (`VmHWM`). The slope is the \
          least-squares line through the rows: what one more automaton costs, whatever the run \
          allocates (sample building, state, step workspace, outputs). Beside it, the peak of \
-         `mca sample` on the same brick (building the sample alone, measured the same way).\n\n\
-         | base (d) | automata | pairs | steps | peak RSS of the run (MiB) | bytes per automaton | peak RSS of the sample alone (MiB) |\n\
-         | --- | --- | --- | --- | --- | --- | --- |",
+         `mca sample` on the same brick (building the sample alone, measured the same way), and the \
+         state and step workspace of the run alone (`memory_bytes_per_automaton` of its \
+         summary.json: the capacities of their arrays).\n\n\
+         | base (d) | automata | pairs | steps | peak RSS of the run (MiB) | bytes per automaton | peak RSS of the sample alone (MiB) | state + workspace (bytes per automaton) |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- |",
         if bases == DEFAULT_BASES {
             String::new()
         } else {
@@ -172,14 +177,15 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
     for r in &rows {
         writeln!(
             md,
-            "| {} | {:.0} | {:.0} | {:.0} | {:.1} | {:.0} | {:.1} |",
+            "| {} | {:.0} | {:.0} | {:.0} | {:.1} | {:.0} | {:.1} | {:.0} |",
             r.base,
             r.automata,
             r.pairs,
             r.steps,
             r.peak_rss_bytes / 1048576.0,
             r.peak_rss_bytes / r.automata,
-            r.sample_peak_rss_bytes / 1048576.0
+            r.sample_peak_rss_bytes / 1048576.0,
+            r.state_bytes_per_automaton
         )?;
     }
     writeln!(

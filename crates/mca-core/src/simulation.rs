@@ -465,7 +465,14 @@ impl Simulation {
         {
             return Err(mismatch("automaton or pair constants"));
         }
-        self.state = snapshot.state;
+        // the topology is equal to this run's: keep the arrays shared with the sample instead of
+        // holding the snapshot's copy beside them
+        let mut state = snapshot.state;
+        state.pairs.first = op.first.clone();
+        state.pairs.second = op.second.clone();
+        state.pairs.offsets = op.offsets.clone();
+        state.pairs.site_pairs = op.site_pairs.clone();
+        self.state = state;
         self.energy = snapshot.energy;
         self.time_s = snapshot.time_s;
         self.steps = snapshot.steps;

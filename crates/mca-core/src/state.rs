@@ -10,6 +10,8 @@
 //! Units: SI. Stresses are tension-positive. Symmetric tensors are stored as
 //! `[xx, yy, zz, yz, xz, xy]`.
 
+use std::sync::Arc;
+
 use mca_lattice::Sample;
 
 use crate::error::CoreError;
@@ -58,14 +60,17 @@ pub struct Automata {
 }
 
 /// Per-pair arrays. `first[p] < second[p]`; n points from first to second.
+///
+/// The topology (`first`, `second` and the CSR) is fixed for the life of a state and shared
+/// with the sample it was built from (`Arc`, no copy); the other arrays are the pair's own.
 #[derive(Debug, Clone, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Pairs {
-    pub first: Vec<u32>,
-    pub second: Vec<u32>,
+    pub first: Arc<[u32]>,
+    pub second: Arc<[u32]>,
     /// CSR: the pairs of automaton a, ascending, are `site_pairs[offsets[a]..offsets[a + 1]]`.
-    pub offsets: Vec<u32>,
-    pub site_pairs: Vec<u32>,
+    pub offsets: Arc<[u32]>,
+    pub site_pairs: Arc<[u32]>,
     pub state: Vec<PairState>,
     /// Distance r^n and direction n^n at the last completed step (the reference of the increment).
     pub distance: Vec<f64>,
@@ -277,7 +282,8 @@ impl State {
         let p = &self.pairs;
         let v3 = |v: &Vec<[f64; 3]>| v.capacity() * 24;
         let f = |v: &Vec<f64>| v.capacity() * 8;
-        let u = |v: &Vec<u32>| v.capacity() * 4;
+        // the shared topology counts in full: the state keeps it alive
+        let u = |v: &Arc<[u32]>| v.len() * 4;
         v3(&a.position)
             + v3(&a.velocity)
             + v3(&a.rotation)

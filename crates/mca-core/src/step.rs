@@ -6,13 +6,16 @@
 //! | A `kick_drift` | automata | half kick v, ω; boundary velocities at t + Δt/2; drift x, θ |
 //! | B `distances` | pairs | r^(n+1), Δr (min(r, r_c) for broken pairs), contact/open state |
 //! | C `predict` | automata | predictor pass 1: Δσm_i = (G/R) Σ w Δr / (1 − D Σ w) |
-//! | D `trial` | pairs | predictor pass 2: trial σ_p with pass-1 Δσm, its mean-stress contributions |
-//! | E `correct` | automata | Δσm_i = σm_i(trial) − σm_i^n |
+//! | E `correct` | automata | predictor pass 2: trial σ_p of each pair with pass-1 Δσm; Δσm_i = σm_i(trial) − σm_i^n |
 //! | F `pairs` | pairs | normal law, open/contact, objective rotation of τ and μ, shear, moment, friction, F_p |
 //! | G `gather` | automata | F_i, M_i, σ_i, σm_i (fixed CSR order), work, final kick, boundary velocities at t + Δt |
 //! | H `fracture` | pairs | pair-averaged tensor, criterion, Bonded → Contact (effective next step) |
 //!
-//! With the lagged predictor, C–E are replaced by Δσm_i = σm_i^n − σm_i^(n−1).
+//! With the lagged predictor, C–E are replaced by Δσm_i = σm_i^n − σm_i^(n−1). (The letters
+//! are those of docs/model.md, "The step"; pass 2 once had a pair stage D of its own, which
+//! stored the trial contributions per pair. Stage E now evaluates the trial stress of each pair
+//! at both of its automata: the same few flops twice, against a parallel region and 16 bytes
+//! per pair less.)
 //!
 //! Determinism: every per-automaton sum runs over the automaton's own pair list in ascending
 //! order (a gather, no atomics), and the floating-point reductions (energies) are summed over
@@ -32,7 +35,7 @@ use crate::fracture::{Fracture, FractureCriterion};
 use crate::law::{CoulombContact, NormalLaw, Rotation, RotationLaw, ShearLaw};
 use crate::material::Material;
 use crate::state::{Automata, PairState, Pairs, State, add, cross, dot, norm, scale, sub};
-use crate::workspace::{NEXT_DISTANCE, StepWorkspace, TRIAL_FIRST, TRIAL_SECOND};
+use crate::workspace::StepWorkspace;
 
 /// Pairs per parallel work item.
 const PAIR_CHUNK: usize = 1024;
@@ -184,62 +187,47 @@ pub(crate) fn step(
     // the buffers change meaning between stages (see `StepWorkspace`); each kernel names its
     // slices by what they hold in that stage
     let StepWorkspace {
-        automaton_stress,
+        automaton_stress: [stress_a, stress_b],
         pair_length,
-        pair_triple,
+        next_distance,
     } = workspace;
+    // `dsm` holds the latest pass of the mean-stress increments, `spare` the other buffer
+    let (mut dsm, mut spare) = (&mut stress_a[..], &mut stress_b[..]);
     let t0 = Instant::now();
     kick_drift(automata, k.dt, bc_half);
     let t1 = Instant::now();
-    distances(pairs, &automata.position, pair_length, pair_triple);
+    distances(pairs, &automata.position, pair_length, next_distance);
     let t2 = Instant::now();
     match k.predictor {
         Predictor::TwoPass | Predictor::FourPass => {
-            predict(automata, pairs, pair_length, automaton_stress, k, radius);
+            predict(automata, pairs, pair_length, dsm, k, radius);
             let corrections = if k.predictor == Predictor::FourPass {
                 3
             } else {
                 1
             };
             for _ in 0..corrections {
-                trial(pairs, automaton_stress, pair_length, pair_triple, k, radius);
-                correct(automata, pairs, pair_triple, automaton_stress);
+                correct(automata, pairs, pair_length, dsm, spare, k, radius);
+                std::mem::swap(&mut dsm, &mut spare);
             }
         }
         Predictor::Lagged => {
-            let mean_stress_increment = &mut automaton_stress[..];
             let a = &*automata;
-            mean_stress_increment
-                .par_iter_mut()
+            dsm.par_iter_mut()
                 .zip(a.mean_stress.par_iter().zip(a.mean_stress_prev.par_iter()))
                 .for_each(|(d, (m, mp))| *d = m - mp);
         }
     }
     let t3 = Instant::now();
-    pair_update(
-        automata,
-        pairs,
-        automaton_stress,
-        pair_length,
-        pair_triple,
-        k,
-        radius,
-    );
+    pair_update(automata, pairs, dsm, pair_length, next_distance, k);
     let t4 = Instant::now();
-    gather_kick(
-        automata,
-        pairs,
-        pair_length,
-        pair_triple,
-        k,
-        bc_end,
-        partials,
-    );
+    gather_kick(automata, pairs, pair_length, k, bc_end, partials);
     let t5 = Instant::now();
+    // Δσm is spent: its buffer takes the fracture bounds
     let newly_broken = match k.fracture {
         Fracture::None => 0,
-        Fracture::Mises(c) => fracture(automata, pairs, pair_length, automaton_stress, &c),
-        Fracture::DruckerPrager(c) => fracture(automata, pairs, pair_length, automaton_stress, &c),
+        Fracture::Mises(c) => fracture(automata, pairs, pair_length, dsm, &c),
+        Fracture::DruckerPrager(c) => fracture(automata, pairs, pair_length, dsm, &c),
     };
     let t6 = Instant::now();
     timers.kick_drift += t1 - t0;
@@ -304,13 +292,12 @@ fn kick_drift(a: &mut Automata, dt: f64, bc: &Prescribed) {
         });
 }
 
-/// Stage B: distance increments, r^(n+1) (slot [`NEXT_DISTANCE`] of `next_distance`) and the
-/// open/contact state of broken pairs.
+/// Stage B: distance increments, r^(n+1) and the open/contact state of broken pairs.
 fn distances(
     p: &mut Pairs,
     position: &[[f64; 3]],
     distance_increment: &mut [f64],
-    next_distance: &mut [[f64; 3]],
+    next_distance: &mut [f64],
 ) {
     let Pairs {
         first,
@@ -338,7 +325,7 @@ fn distances(
                     position[first[p] as usize],
                 ));
                 // r^(n+1) waits for the pair stage, which would otherwise take a second root
-                keep[k][NEXT_DISTANCE] = r;
+                keep[k] = r;
                 if st[k] == PairState::Bonded {
                     dr[k] = r - distance[p];
                 } else {
@@ -386,16 +373,20 @@ fn predict(
         });
 }
 
-/// Stage D: trial pair stresses with the pass-1 increments; stores q_ij S σ and q_ji S σ in
-/// slots [`TRIAL_FIRST`] and [`TRIAL_SECOND`] of `contributions`.
-fn trial(
+/// Stage E, predictor pass 2: Δσm_i = (1/(3V_i)) Σ q S σ_trial − σm_i^n, where σ_trial is the
+/// pair stress with the increments of the previous pass (`pass_in`, both automata of the pair);
+/// writes `pass_out`. Each pair's trial stress is evaluated at both of its automata, with the
+/// same inputs, so both see the same value.
+fn correct(
+    a: &Automata,
     p: &Pairs,
-    mean_stress_increment: &[f64],
     distance_increment: &[f64],
-    contributions: &mut [[f64; 3]],
+    pass_in: &[f64],
+    pass_out: &mut [f64],
     k: &StepConstants,
     radius: f64,
 ) {
+    let (mean_stress, volume) = (&a.mean_stress, &a.volume);
     let Pairs {
         first,
         second,
@@ -406,38 +397,7 @@ fn trial(
         area,
         ..
     } = p;
-    let dsm = mean_stress_increment;
-    contributions
-        .par_chunks_mut(PAIR_CHUNK)
-        .enumerate()
-        .for_each(|(c, out)| {
-            let p0 = c * PAIR_CHUNK;
-            for m in 0..out.len() {
-                let q = p0 + m;
-                if state[q] == PairState::Open {
-                    out[m][TRIAL_FIRST] = 0.0;
-                    out[m][TRIAL_SECOND] = 0.0;
-                    continue;
-                }
-                let (i, j) = (first[q] as usize, second[q] as usize);
-                let (de_ij, de_ji, dsig) =
-                    k.normal.increment(distance_increment[q], dsm[i], dsm[j]);
-                let mut s = normal_stress[q] + dsig;
-                if state[q] != PairState::Bonded {
-                    s = s.min(0.0);
-                }
-                let f = area[q] * s * radius;
-                // the r^(n+1) slot is left for the pair stage
-                out[m][TRIAL_FIRST] = f * (1.0 + strain_first[q] + de_ij);
-                out[m][TRIAL_SECOND] = f * (1.0 + strain_second[q] + de_ji);
-            }
-        });
-}
-
-/// Stage E: Δσm_i = (1/(3V_i)) Σ q S σ_trial − σm_i^n.
-fn correct(a: &Automata, p: &Pairs, contributions: &[[f64; 3]], mean_stress_increment: &mut [f64]) {
-    let (mean_stress, volume) = (&a.mean_stress, &a.volume);
-    mean_stress_increment
+    pass_out
         .par_chunks_mut(AUTOMATON_CHUNK)
         .enumerate()
         .for_each(|(c, dsm)| {
@@ -447,10 +407,22 @@ fn correct(a: &Automata, p: &Pairs, contributions: &[[f64; 3]], mean_stress_incr
                 let mut s = 0.0;
                 for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
                     let q = q as usize;
-                    s += if p.first[q] as usize == i {
-                        contributions[q][TRIAL_FIRST]
+                    if state[q] == PairState::Open {
+                        continue;
+                    }
+                    let (fi, fj) = (first[q] as usize, second[q] as usize);
+                    let (de_ij, de_ji, dsig) =
+                        k.normal
+                            .increment(distance_increment[q], pass_in[fi], pass_in[fj]);
+                    let mut sig = normal_stress[q] + dsig;
+                    if state[q] != PairState::Bonded {
+                        sig = sig.min(0.0);
+                    }
+                    let f = area[q] * sig * radius;
+                    s += if fi == i {
+                        f * (1.0 + strain_first[q] + de_ij)
                     } else {
-                        contributions[q][TRIAL_SECOND]
+                        f * (1.0 + strain_second[q] + de_ji)
                     };
                 }
                 dsm[m] = s / (3.0 * volume[i]) - mean_stress[i];
@@ -458,17 +430,16 @@ fn correct(a: &Automata, p: &Pairs, contributions: &[[f64; 3]], mean_stress_incr
         });
 }
 
-/// Stage F: the pair laws. Reads Δr from `increment_then_arm` and r^(n+1) from
-/// `next_distance_then_force`, and overwrites them with the contact arm q_ij and the pair force
-/// on `first` for the gather.
+/// Stage F: the pair laws. Reads Δr from `increment_then_arm` and overwrites it with the contact
+/// arm q_ij for the gather; reads r^(n+1) from `next_distance`. The pair force on `first`,
+/// S_p (σ_p n + τ_p), is left for the gather to form from the updated state.
 fn pair_update(
     a: &Automata,
     p: &mut Pairs,
     mean_stress_increment: &[f64],
     increment_then_arm: &mut [f64],
-    next_distance_then_force: &mut [[f64; 3]],
+    next_distance: &[f64],
     k: &StepConstants,
-    radius: f64,
 ) {
     let Pairs {
         first,
@@ -481,11 +452,10 @@ fn pair_update(
         strain_second,
         shear_stress,
         moment,
-        area,
         contact_distance,
         ..
     } = p;
-    let (first, second, area) = (&*first, &*second, &*area);
+    let (first, second) = (&*first, &*second);
     let (x, w, dsm) = (&a.position, &a.angular_velocity, mean_stress_increment);
     let dt = k.dt;
     (
@@ -498,109 +468,96 @@ fn pair_update(
         shear_stress.par_chunks_mut(PAIR_CHUNK),
         moment.par_chunks_mut(PAIR_CHUNK),
         contact_distance.par_chunks_mut(PAIR_CHUNK),
-        next_distance_then_force.par_chunks_mut(PAIR_CHUNK),
         increment_then_arm.par_chunks_mut(PAIR_CHUNK),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(
-            |(c, (st, rr, nn, sig, eij, eji, tau, mu, rc, force, dr_arm))| {
-                let p0 = c * PAIR_CHUNK;
-                let len = st.len();
-                // equal lengths let the compiler drop the per-element bounds checks
-                let (first, second, area) = (
-                    &first[p0..p0 + len],
-                    &second[p0..p0 + len],
-                    &area[p0..p0 + len],
-                );
-                let (rr, nn, sig, eij, eji) = (
-                    &mut rr[..len],
-                    &mut nn[..len],
-                    &mut sig[..len],
-                    &mut eij[..len],
-                    &mut eji[..len],
-                );
-                let (tau, mu, rc, force, dr_arm) = (
-                    &mut tau[..len],
-                    &mut mu[..len],
-                    &mut rc[..len],
-                    &mut force[..len],
-                    &mut dr_arm[..len],
-                );
-                for m in 0..len {
-                    let q = m;
-                    let (i, j) = (first[q] as usize, second[q] as usize);
-                    let rv = sub(x[j], x[i]);
-                    // r^(n+1) computed by stage B (no second square root)
-                    let r = force[m][NEXT_DISTANCE];
-                    let inv_r = 1.0 / r;
-                    let n = scale(rv, inv_r);
-                    let dr = dr_arm[m];
-                    // from here on the slot holds the contact arm q_ij for the gather
-                    dr_arm[m] = 0.5 * r;
-                    let n_old = nn[m];
-                    let dphi = cross(n_old, n);
-                    rr[m] = r;
-                    nn[m] = n;
-                    if st[m] == PairState::Open {
-                        sig[m] = 0.0;
-                        tau[m] = [0.0; 3];
-                        mu[m] = [0.0; 3];
-                        force[m] = [0.0; 3];
-                        continue;
-                    }
-                    // normal law (spec step 5)
-                    let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm[i], dsm[j]);
-                    let s = sig[m] + dsig;
-                    eij[m] += de_ij;
-                    eji[m] += de_ji;
-                    // a broken pair pulled into tension opens (spec step 6)
-                    if st[m] == PairState::Contact && s > 0.0 {
-                        st[m] = PairState::Open;
-                        rc[m] = r;
-                        sig[m] = 0.0;
-                        tau[m] = [0.0; 3];
-                        mu[m] = [0.0; 3];
-                        force[m] = [0.0; 3];
-                        continue;
-                    }
-                    sig[m] = s;
-                    // contact arms, rescaled so that q_ij + q_ji = r exactly (angular momentum)
-                    let (qa, qb) = (1.0 + eij[m], 1.0 + eji[m]);
-                    let f = r / (qa + qb);
-                    let (q_ij, q_ji) = (qa * f, qb * f);
-                    dr_arm[m] = q_ij;
-                    // objective rotation of the histories with the pair (spec step 7)
-                    let dth_i = scale(w[i], dt);
-                    let dth_j = scale(w[j], dt);
-                    let spin = 0.5 * dot(add(dth_i, dth_j), n);
-                    let psi = add(dphi, scale(n, spin));
-                    let rot = Rotation::new(psi);
-                    let mut t = rot.apply(tau[m]);
-                    t = sub(t, scale(n, dot(t, n)));
-                    let mut u = rot.apply(mu[m]);
-                    // increments (spec steps 8–9)
-                    t = add(
-                        t,
-                        k.shear
-                            .increment(r, inv_r, n_old, n, q_ij, q_ji, dth_i, dth_j),
-                    );
-                    u = add(u, k.rotation.increment(q_ij, q_ji, dth_i, dth_j));
-                    if st[m] == PairState::Contact {
-                        (t, u) = k.contact.cap(s, t, u);
-                    }
-                    tau[m] = t;
-                    mu[m] = u;
-                    let sa = area[q];
-                    force[m] = [
-                        sa * (s * n[0] + t[0]),
-                        sa * (s * n[1] + t[1]),
-                        sa * (s * n[2] + t[2]),
-                    ];
+        .for_each(|(c, (st, rr, nn, sig, eij, eji, tau, mu, rc, dr_arm))| {
+            let p0 = c * PAIR_CHUNK;
+            let len = st.len();
+            // equal lengths let the compiler drop the per-element bounds checks
+            let (first, second, next_distance) = (
+                &first[p0..p0 + len],
+                &second[p0..p0 + len],
+                &next_distance[p0..p0 + len],
+            );
+            let (rr, nn, sig, eij, eji) = (
+                &mut rr[..len],
+                &mut nn[..len],
+                &mut sig[..len],
+                &mut eij[..len],
+                &mut eji[..len],
+            );
+            let (tau, mu, rc, dr_arm) = (
+                &mut tau[..len],
+                &mut mu[..len],
+                &mut rc[..len],
+                &mut dr_arm[..len],
+            );
+            for m in 0..len {
+                let q = m;
+                let (i, j) = (first[q] as usize, second[q] as usize);
+                let rv = sub(x[j], x[i]);
+                // r^(n+1) computed by stage B (no second square root)
+                let r = next_distance[m];
+                let inv_r = 1.0 / r;
+                let n = scale(rv, inv_r);
+                let dr = dr_arm[m];
+                // from here on the slot holds the contact arm q_ij for the gather
+                dr_arm[m] = 0.5 * r;
+                let n_old = nn[m];
+                let dphi = cross(n_old, n);
+                rr[m] = r;
+                nn[m] = n;
+                if st[m] == PairState::Open {
+                    sig[m] = 0.0;
+                    tau[m] = [0.0; 3];
+                    mu[m] = [0.0; 3];
+                    continue;
                 }
-            },
-        );
-    let _ = radius;
+                // normal law (spec step 5)
+                let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm[i], dsm[j]);
+                let s = sig[m] + dsig;
+                eij[m] += de_ij;
+                eji[m] += de_ji;
+                // a broken pair pulled into tension opens (spec step 6)
+                if st[m] == PairState::Contact && s > 0.0 {
+                    st[m] = PairState::Open;
+                    rc[m] = r;
+                    sig[m] = 0.0;
+                    tau[m] = [0.0; 3];
+                    mu[m] = [0.0; 3];
+                    continue;
+                }
+                sig[m] = s;
+                // contact arms, rescaled so that q_ij + q_ji = r exactly (angular momentum)
+                let (qa, qb) = (1.0 + eij[m], 1.0 + eji[m]);
+                let f = r / (qa + qb);
+                let (q_ij, q_ji) = (qa * f, qb * f);
+                dr_arm[m] = q_ij;
+                // objective rotation of the histories with the pair (spec step 7)
+                let dth_i = scale(w[i], dt);
+                let dth_j = scale(w[j], dt);
+                let spin = 0.5 * dot(add(dth_i, dth_j), n);
+                let psi = add(dphi, scale(n, spin));
+                let rot = Rotation::new(psi);
+                let mut t = rot.apply(tau[m]);
+                t = sub(t, scale(n, dot(t, n)));
+                let mut u = rot.apply(mu[m]);
+                // increments (spec steps 8–9)
+                t = add(
+                    t,
+                    k.shear
+                        .increment(r, inv_r, n_old, n, q_ij, q_ji, dth_i, dth_j),
+                );
+                u = add(u, k.rotation.increment(q_ij, q_ji, dth_i, dth_j));
+                if st[m] == PairState::Contact {
+                    (t, u) = k.contact.cap(s, t, u);
+                }
+                tau[m] = t;
+                mu[m] = u;
+            }
+        });
 }
 
 /// Stage G: gathers F_i, M_i and σ_i over each automaton's pairs in ascending order, the work of
@@ -609,7 +566,6 @@ fn gather_kick(
     a: &mut Automata,
     p: &Pairs,
     contact_arm: &[f64],
-    pair_force: &[[f64; 3]],
     k: &StepConstants,
     bc: &Prescribed,
     partials: &mut [Partial],
@@ -656,8 +612,8 @@ fn gather_kick(
                 let mut s9 = [0.0; 9];
                 for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
                     let q = q as usize;
-                    let fp = pair_force[q];
                     let n = p.direction[q];
+                    let fp = pair_force(p, q);
                     // the contact arm q_ij left by the pair stage; q_ji = r − q_ij
                     let q_ij = contact_arm[q];
                     let sm_ = scale(p.moment[q], p.area[q]);
@@ -788,6 +744,23 @@ fn fracture<C: FractureCriterion>(
         .sum()
 }
 
+/// The force S_p (σ_p n + τ_p) of pair `q` on its `first` automaton, from the state as the pair
+/// stage left it (zero for an open pair, whose σ_p and τ_p are zero).
+#[inline(always)]
+fn pair_force(p: &Pairs, q: usize) -> [f64; 3] {
+    let (n, s, t, sa) = (
+        p.direction[q],
+        p.normal_stress[q],
+        p.shear_stress[q],
+        p.area[q],
+    );
+    [
+        sa * (s * n[0] + t[0]),
+        sa * (s * n[1] + t[1]),
+        sa * (s * n[2] + t[2]),
+    ]
+}
+
 /// The pair-averaged tensor σ_(ij) = w_i σ_i + (1 − w_i) σ_j, w_i = q_ij / r (the weights of the
 /// contact arms, q_ij + q_ji = r).
 #[inline(always)]
@@ -805,8 +778,8 @@ fn pair_tensor(wi: f64, si: &[f64; 6], sj: &[f64; 6]) -> [f64; 6] {
 
 /// Recomputes the forces F_i, torques M_i, stresses σ_i and mean stresses σm_i of every automaton
 /// from the pair histories as they stand (σ_p, τ_p, μ_p, ε_ij, ε_ji, r, n), without moving
-/// anything: the pair forces and contact arms of stage F, then the gather of stage G with a zero
-/// time step (no kick, no work). Afterwards σm^(n−1) = σm^n, as in a steady state. For a state
+/// anything: the contact arms of stage F, then the gather of stage G with a zero time step (no
+/// kick, no work). Afterwards σm^(n−1) = σm^n, as in a steady state. For a state
 /// set up between steps (the elastic start of a loading run).
 pub(crate) fn refresh_forces(
     state: &mut State,
@@ -818,34 +791,22 @@ pub(crate) fn refresh_forces(
         automata, pairs, ..
     } = state;
     let p = &*pairs;
-    let (arm, force) = (&mut workspace.pair_length, &mut workspace.pair_triple);
-    arm.par_chunks_mut(PAIR_CHUNK)
-        .zip(force.par_chunks_mut(PAIR_CHUNK))
+    workspace
+        .pair_length
+        .par_chunks_mut(PAIR_CHUNK)
         .enumerate()
-        .for_each(|(c, (arm, force))| {
+        .for_each(|(c, arm)| {
             let p0 = c * PAIR_CHUNK;
             for m in 0..arm.len() {
                 let q = p0 + m;
                 let r = p.distance[q];
                 if p.state[q] == PairState::Open {
                     arm[m] = 0.5 * r;
-                    force[m] = [0.0; 3];
                     continue;
                 }
                 // the arms of the pair stage: q_ij + q_ji = r
                 let (qa, qb) = (1.0 + p.strain_first[q], 1.0 + p.strain_second[q]);
                 arm[m] = qa * r / (qa + qb);
-                let (n, s, t, sa) = (
-                    p.direction[q],
-                    p.normal_stress[q],
-                    p.shear_stress[q],
-                    p.area[q],
-                );
-                force[m] = [
-                    sa * (s * n[0] + t[0]),
-                    sa * (s * n[1] + t[1]),
-                    sa * (s * n[2] + t[2]),
-                ];
             }
         });
     let at_rest = StepConstants { dt: 0.0, ..*k };
@@ -853,7 +814,6 @@ pub(crate) fn refresh_forces(
         automata,
         pairs,
         &workspace.pair_length,
-        &workspace.pair_triple,
         &at_rest,
         &Prescribed::default(),
         partials,

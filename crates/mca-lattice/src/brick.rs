@@ -12,6 +12,8 @@
 //! (base 10 → 2058 automata, base 15 → 7056, base 20 → 16 464 at height 1.5 × base), and the
 //! nominal cross-section `width²` equals `N_layer · d²` (N_layer sites per (001) layer).
 
+use std::sync::Arc;
+
 use crate::error::LatticeError;
 use crate::packing::Packing;
 
@@ -215,12 +217,16 @@ impl Brick {
 ///
 /// `first[p] < second[p]`, pairs sorted by (first, second). `site_pairs[offsets[a]..offsets[a+1]]`
 /// are the pair ids of automaton `a` in ascending order.
+///
+/// The arrays never change once built, and they are shared (`Arc`) rather than copied: the
+/// simulation state that a sample is turned into holds the same arrays, so a run keeps one pair
+/// topology in memory, not two.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PairList {
-    pub first: Vec<u32>,
-    pub second: Vec<u32>,
-    pub offsets: Vec<u32>,
-    pub site_pairs: Vec<u32>,
+    pub first: Arc<[u32]>,
+    pub second: Arc<[u32]>,
+    pub offsets: Arc<[u32]>,
+    pub site_pairs: Arc<[u32]>,
 }
 
 impl PairList {
@@ -247,8 +253,8 @@ impl PairList {
         PairList {
             first: edges.iter().map(|e| e.0).collect(),
             second: edges.iter().map(|e| e.1).collect(),
-            offsets,
-            site_pairs,
+            offsets: offsets.into(),
+            site_pairs: site_pairs.into(),
         }
     }
 

@@ -96,7 +96,7 @@ fn build_sample<'py>(
         .pairs
         .first
         .iter()
-        .zip(&s.pairs.second)
+        .zip(s.pairs.second.iter())
         .flat_map(|(&a, &b)| [a, b])
         .collect();
     out.set_item("pairs", pairs.into_pyarray(py).reshape([s.pairs.len(), 2])?)?;

@@ -412,7 +412,7 @@ fn prepare_out(out: &Path, job: &Job) -> Result<RunDir> {
 
 /// Streams rows to CSV, keeps `log.txt` (and the batch log on stderr), drives the progress
 /// bar, writes VTK frames at exact step counts, honours Ctrl-C and SIGTERM within a step.
-struct RunObserver {
+struct RunObserver<'s> {
     csv: BufWriter<File>,
     csv_path: PathBuf,
     bar: ProgressBar,
@@ -424,8 +424,9 @@ struct RunObserver {
     dump: Option<LammpsDump>,
     last_dump_step: Option<u64>,
     vtk_frames: Vec<(f64, String)>,
-    reference_positions: Vec<[f64; 3]>,
-    lines: Vec<[u32; 2]>,
+    /// The sample's positions, the reference of the displacements in the frames (borrowed: the
+    /// sample outlives the run).
+    reference_positions: &'s [[f64; 3]],
     /// Rows written completely to diagram.csv.
     rows: usize,
     last_row: Option<DiagramRow>,
@@ -461,10 +462,10 @@ const LOG_EVERY: Duration = Duration::from_secs(10);
 /// How often the terminal bar's position is refreshed from the step count.
 const BAR_EVERY: Duration = Duration::from_millis(200);
 
-impl RunObserver {
+impl<'s> RunObserver<'s> {
     fn new(
         out: &Path,
-        sample: &Sample,
+        sample: &'s Sample,
         resolved: &ResolvedRun,
         steps_to_max_strain: f64,
         cancel: Arc<AtomicBool>,
@@ -527,10 +528,7 @@ impl RunObserver {
             dump,
             last_dump_step: marks.last_dump_step,
             vtk_frames: marks.vtk_frames,
-            reference_positions: sample.positions.clone(),
-            lines: (0..sample.pairs.len())
-                .map(|p| [sample.pairs.first[p], sample.pairs.second[p]])
-                .collect(),
+            reference_positions: &sample.positions,
             rows: resumed_rows.len(),
             last_row: resumed_rows.last().copied(),
             last_time_s: marks.last_time_s,
@@ -583,7 +581,7 @@ impl RunObserver {
 
     fn snapshot(&mut self, name: String, time_s: f64, state: &State) {
         let path = self.vtk_dir.join(&name);
-        if let Err(e) = write_state_vtu(&path, state, &self.reference_positions, &self.lines) {
+        if let Err(e) = write_state_vtu(&path, state, self.reference_positions) {
             self.io_error.get_or_insert(
                 anyhow::Error::new(e).context(format!("writing {}", path.display())),
             );
@@ -671,7 +669,7 @@ impl RunObserver {
     }
 }
 
-impl Observer for RunObserver {
+impl Observer for RunObserver<'_> {
     fn row(&mut self, r: &DiagramRow) {
         if self.io_error.is_some() {
             return;

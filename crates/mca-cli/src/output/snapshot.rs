@@ -12,12 +12,7 @@ use super::vtk::{VtkSnapshot, write_vtu};
 /// Writes the state as one `.vtu`: automata as points with displacement (from `reference`),
 /// velocity, mean and Mises stress, their broken-pair count, radius and id (the automaton's
 /// index in the sample, stable across the frames of a run); pairs as lines with their state.
-pub fn write_state_vtu(
-    path: &Path,
-    state: &State,
-    reference: &[[f64; 3]],
-    lines: &[[u32; 2]],
-) -> std::io::Result<()> {
+pub fn write_state_vtu(path: &Path, state: &State, reference: &[[f64; 3]]) -> std::io::Result<()> {
     let n = state.n_automata();
     let pos = &state.automata.position;
     let displacement: Vec<[f64; 3]> = (0..n)
@@ -60,7 +55,8 @@ pub fn write_state_vtu(
             ("displacement_m", &displacement),
             ("velocity_m_s", &state.automata.velocity),
         ],
-        lines,
+        line_first: &state.pairs.first,
+        line_second: &state.pairs.second,
         line_state: &line_state,
     };
     write_vtu(path, &snap)

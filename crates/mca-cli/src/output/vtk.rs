@@ -20,8 +20,10 @@ pub struct VtkSnapshot<'a> {
     /// Integer point fields (the automaton id).
     pub point_ints: Vec<(&'a str, &'a [i64])>,
     pub point_vectors: Vec<(&'a str, &'a [[f64; 3]])>,
-    /// Line cells as (automaton, automaton).
-    pub lines: &'a [[u32; 2]],
+    /// Line cells as (automaton, automaton): `line_first[k]`–`line_second[k]` (the pair arrays of
+    /// the state as they are, so a frame copies no topology).
+    pub line_first: &'a [u32],
+    pub line_second: &'a [u32],
     /// Per line: 1 linked, 0 unlinked.
     pub line_state: &'a [i32],
 }
@@ -78,7 +80,8 @@ fn i64_bytes(values: impl Iterator<Item = i64>) -> Vec<u8> {
 /// (ParaView's own format; a frame of 42 000 automata is a few MB instead of tens in ASCII).
 pub fn write_vtu(path: &Path, snap: &VtkSnapshot) -> std::io::Result<()> {
     let n_points = snap.points.len();
-    let n_lines = snap.lines.len();
+    let n_lines = snap.line_first.len();
+    assert_eq!(snap.line_second.len(), n_lines, "two ends per line");
     assert_eq!(snap.line_state.len(), n_lines, "one state per line");
     let mut point_data = Appended {
         xml: String::new(),
@@ -132,7 +135,12 @@ pub fn write_vtu(path: &Path, snap: &VtkSnapshot) -> std::io::Result<()> {
         "Int64",
         "Name=\"connectivity\"",
         i64_bytes(
-            (0..n_points as i64).chain(snap.lines.iter().flat_map(|l| [l[0] as i64, l[1] as i64])),
+            (0..n_points as i64).chain(
+                snap.line_first
+                    .iter()
+                    .zip(snap.line_second.iter())
+                    .flat_map(|(&a, &b)| [a as i64, b as i64]),
+            ),
         ),
     )?;
     rest.push(
@@ -260,7 +268,7 @@ mod tests {
         let points = [[0.0, 0.0, 0.0], [1e-6, 0.0, 0.0], [0.0, 1e-6, 0.0]];
         let mises = [1.0e9, 2.5e9, -3.0];
         let disp = [[0.0; 3], [1e-9, 0.0, 0.0], [0.0, -2e-9, 1e-10]];
-        let lines = [[0, 1], [1, 2]];
+        let (line_first, line_second) = ([0, 1], [1, 2]);
         let state = [1, 0];
         let ids = [0i64, 1, 2];
         let snap = VtkSnapshot {
@@ -268,7 +276,8 @@ mod tests {
             point_scalars: vec![("mises_stress_pa", &mises)],
             point_ints: vec![("automaton_id", &ids)],
             point_vectors: vec![("displacement_m", &disp)],
-            lines: &lines,
+            line_first: &line_first,
+            line_second: &line_second,
             line_state: &state,
         };
         let path = dir.join("frame_000000.vtu");

@@ -24,10 +24,10 @@ use crate::state::{State, add, cross, dot, scale, sub};
 #[derive(Debug, Clone)]
 pub struct StaticOperator {
     pub(super) n: usize,
-    pub(super) first: Vec<u32>,
-    pub(super) second: Vec<u32>,
-    pub(super) offsets: Vec<u32>,
-    pub(super) site_pairs: Vec<u32>,
+    pub(super) first: std::sync::Arc<[u32]>,
+    pub(super) second: std::sync::Arc<[u32]>,
+    pub(super) offsets: std::sync::Arc<[u32]>,
+    pub(super) site_pairs: std::sync::Arc<[u32]>,
     pub(super) normal: Vec<[f64; 3]>,
     pub(super) half_r: Vec<f64>,
     /// S_p (m²) and a_p = S_p / S_0.
