@@ -13,7 +13,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use mca_cli::scene::Scene;
 use mca_cli::sweep::RunSpec;
 
@@ -122,6 +122,24 @@ const VARIANTS: &[Variant] = &[
         only: Some(&[0.5]),
     },
     Variant {
+        key: "base20mu0nc",
+        label: "base 20, μ_f = 0, new contacts (`engine.new_contacts`)",
+        sets: &["engine.friction=0", "engine.new_contacts=true"],
+        size: Some((20.0, 30.0)),
+        only: None,
+    },
+    Variant {
+        key: "base40mu0startnc",
+        label: "base 40, μ_f = 0, elastic start at 0.9, new contacts",
+        sets: &[
+            "engine.friction=0",
+            "loading.static_start_fraction=0.9",
+            "engine.new_contacts=true",
+        ],
+        size: Some((40.0, 60.0)),
+        only: None,
+    },
+    Variant {
         key: "base20v05",
         label: "base 20, μ_f = 0, 0.5 m/s (the velocity check of the Fig. 10 subset)",
         sets: &["engine.friction=0", "loading.velocity_m_s=0.5"],
@@ -139,8 +157,23 @@ type Plan = (f64, f64, Vec<f64>, Vec<u64>, Vec<&'static Variant>);
 /// the reference code's friction at C = 0.5.
 const PAPER_SIZE: [&str; 4] = ["base20mu0", PAPER_ONLY[0], PAPER_ONLY[1], PAPER_ONLY[2]];
 
-/// The variants only the paper preset runs (the quick preset runs every other one).
-const PAPER_ONLY: [&str; 3] = ["base20mu0start", "base40mu0start", "base40mu03start"];
+/// The variants only the paper or contacts presets run (the quick preset runs every other one).
+const PAPER_ONLY: [&str; 5] = [
+    "base20mu0start",
+    "base40mu0start",
+    "base40mu03start",
+    "base20mu0nc",
+    "base40mu0startnc",
+];
+
+/// The contacts preset: the defaults at base 20 (from rest) and base 40 (with the start), each
+/// without and with new contacts.
+const CONTACTS: [&str; 4] = [
+    "base20mu0",
+    "base20mu0nc",
+    "base40mu0start",
+    "base40mu0startnc",
+];
 
 fn preset(name: &str) -> Result<Plan> {
     match name {
@@ -164,6 +197,16 @@ fn preset(name: &str) -> Result<Plan> {
                 .filter(|v| PAPER_SIZE.contains(&v.key))
                 .collect(),
         )),
+        "contacts" => Ok((
+            40.0,
+            60.0,
+            vec![0.4, 0.5],
+            vec![1, 2],
+            VARIANTS
+                .iter()
+                .filter(|v| CONTACTS.contains(&v.key))
+                .collect(),
+        )),
         "smoke" => Ok((
             4.0,
             6.0,
@@ -176,7 +219,9 @@ fn preset(name: &str) -> Result<Plan> {
                 .collect(),
         )),
         other => {
-            anyhow::bail!("--preset {other}: allowed values are \"quick\", \"paper\", \"smoke\"")
+            anyhow::bail!(
+                "--preset {other}: allowed values are \"quick\", \"paper\", \"contacts\", \"smoke\""
+            )
         }
     }
 }
@@ -215,6 +260,7 @@ friction = 0.3
 fn plotted(preset_name: &str) -> &'static [&'static str] {
     match preset_name {
         "paper" => &["base20mu0start", "base40mu0start", "base40mu03start"],
+        "contacts" => &["base40mu0start", "base40mu0startnc"],
         _ => &["mu0", "before", "base20mu0"],
     }
 }
@@ -232,6 +278,7 @@ fn published_report(preset_name: &str) -> Option<&'static str> {
     match preset_name {
         "quick" => Some("brittle-diagrams.md"),
         "paper" => Some("brittle-paper-size.md"),
+        "contacts" => Some("brittle-new-contacts.md"),
         _ => None,
     }
 }
@@ -248,6 +295,8 @@ struct Outcome {
     to_half: Option<f64>,
     peak_passed: bool,
     diagram: Vec<(f64, f64)>,
+    /// Pairs the new-contact searches added (None with new contacts off).
+    new_pairs: Option<u64>,
 }
 
 /// Runs the study of `preset_name`, all its variants or only those in `only`.
@@ -299,6 +348,12 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
         .filter_map(|r| Some((r.run_id.clone(), r.complete()?)))
     {
         let diagram = common::read_diagram(out, &id)?;
+        let summary_path = out.join("runs").join(format!("{id}.json"));
+        let summary: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(&summary_path)
+                .with_context(|| format!("reading {}", summary_path.display()))?,
+        )?;
+        let new_pairs = summary["new_contacts"]["pairs_added"].as_u64();
         outcome.insert(
             id,
             Outcome {
@@ -307,6 +362,7 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
                 to_half: common::strain_to_half_peak(&diagram),
                 peak_passed: r.peak_passed == Some(true),
                 diagram,
+                new_pairs,
             },
         );
     }
@@ -332,12 +388,14 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
          (40 % drop or 6 % strain) without it.\n",
         if preset_name == "paper" {
             "The post-peak branch at the paper's size for C ≥ 40 %"
+        } else if preset_name == "contacts" {
+            "The post-peak branch with new contacts"
         } else {
             "What shapes the post-peak branch"
         },
         variants_flag,
         common::cost_line(&results, wall),
-        if preset_name == "paper" {
+        if preset_name == "paper" || preset_name == "contacts" {
             ""
         } else {
             " (one solid brick). One choice is changed at a time against the baseline"
@@ -357,9 +415,25 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
              start are the controls of the size and of the start.\n"
         )?;
     }
+    if preset_name == "contacts" {
+        writeln!(
+            md,
+            "The same bricks as the paper preset (docs/reports/brittle-paper-size.md), each \
+             without and with new contacts (`engine.new_contacts = true`, docs/model.md \"New \
+             contacts\"): automata that were not neighbours get an unlinked pair when they come \
+             within d, so the faces of a crack and the fragments after the peak resist overlap \
+             instead of passing through each other. \"new pairs\" is the number the searches \
+             added over the run, per seed. The question: does the quasi-viscous regime the paper \
+             reports above 40 % (no sharp drop: the diagram stays above half its peak for more \
+             than 1 % strain after it) appear once those contacts exist?\n"
+        )?;
+    }
+    let contacts_column = preset_name == "contacts";
     writeln!(
         md,
-        "| variant | C | strength (MPa), per seed | strain at peak (%) | to half (%) | peak not passed |\n| --- | --- | --- | --- | --- | --- |"
+        "| variant | C | strength (MPa), per seed | strain at peak (%) | to half (%) | peak not passed |{}\n| --- | --- | --- | --- | --- | --- |{}",
+        if contacts_column { " new pairs |" } else { "" },
+        if contacts_column { " --- |" } else { "" }
     )?;
     for v in &variants {
         for &c in porosities_of(v, &porosities) {
@@ -379,14 +453,22 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
             };
             writeln!(
                 md,
-                "| {} | {c:.1} | {} | {} | {} | {} |",
+                "| {} | {c:.1} | {} | {} | {} | {} |{}",
                 v.label,
                 join(&|o| format!("{:.0}", o.strength_pa / 1e6)),
                 join(&|o| format!("{:.2}", 100.0 * o.strain_at_peak)),
                 join(&|o| o
                     .to_half
                     .map_or("never".into(), |d| format!("{:.2}", 100.0 * d))),
-                per.iter().filter(|o| !o.peak_passed).count()
+                per.iter().filter(|o| !o.peak_passed).count(),
+                if contacts_column {
+                    format!(
+                        " {} |",
+                        join(&|o| o.new_pairs.map_or("–".into(), |n| n.to_string()))
+                    )
+                } else {
+                    String::new()
+                }
             )?;
         }
     }

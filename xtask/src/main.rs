@@ -385,6 +385,9 @@ choices have their own generated reports:
   strength-size`).
 - [new-contacts.md](new-contacts.md): the contacts a neighbour search would add after the
   peak, which the fixed pair list leaves out (`cargo xtask contact-check`).
+- [brittle-new-contacts.md](brittle-new-contacts.md): the post-peak branch at 20 and 40 µm,
+  C = 0.4 and 0.5, without and with the neighbour search that forms those contacts
+  (`engine.new_contacts`; `cargo xtask brittle-study --preset contacts`).
 - [static-start.md](static-start.md): the elastic start of fracture runs against runs from
   rest: strength, strain at the peak, steps saved (`cargo xtask static-start-check`).
 

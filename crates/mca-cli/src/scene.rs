@@ -101,6 +101,8 @@ pub struct EngineSection {
     pub friction: Option<f64>,
     pub rotation_law: Option<RotationLawKind>,
     pub rotation_stiffness_factor: Option<f64>,
+    /// New contacts between automata that were not neighbours (default false).
+    pub new_contacts: Option<bool>,
     /// 0 or absent: all available cores.
     pub threads: Option<usize>,
 }
@@ -226,6 +228,7 @@ impl ResolvedRun {
             "rotation_stiffness_factor".into(),
             m.rotation_stiffness_factor.into(),
         );
+        engine.insert("new_contacts".into(), m.new_contacts.into());
         engine.insert("threads".into(), toml::Value::Integer(n.threads as i64));
         let mut analysis = toml::Table::new();
         analysis.insert(
@@ -300,6 +303,7 @@ impl ResolvedRun {
             e.rotation_stiffness_factor,
             &mut model.rotation_stiffness_factor,
         );
+        or_default(e.new_contacts, &mut model.new_contacts);
         model.fracture = scene.fracture()?;
         let engine = EngineParams { numerics, model };
         let mut loading = CompressionScene::default();
@@ -810,7 +814,8 @@ mod tests {
                 "loading.stop_drop_fraction", "loading.stop_strain_past_peak",
                 "loading.max_steps", "engine.dt_factor", "engine.dt_s", "engine.predictor",
                 "engine.surface_rule", "engine.friction", "engine.rotation_law",
-                "engine.rotation_stiffness_factor", "engine.threads", "fracture.criterion",
+                "engine.rotation_stiffness_factor", "engine.new_contacts", "engine.threads",
+                "fracture.criterion",
                 "fracture.alpha", "analysis.fit_window", "output.row_every_steps",
                 "output.progress_every_steps", "output.vtk_every_steps", "output.dump_every_steps",
                 "run.solver",

@@ -251,6 +251,9 @@ pub struct Summary {
     pub memory_bytes_per_automaton: f64,
     /// The elastic start, when the run had one ([`StaticStart`]).
     pub elastic_start: Option<ElasticStart>,
+    /// With new contacts on: the searches run and the unlinked pairs they added (`n_pairs` is
+    /// the sample's own pairs).
+    pub new_contacts: Option<(u64, usize)>,
 }
 
 /// The relative fall below the peak stress that shows a diagram has passed its peak when a run
@@ -636,7 +639,7 @@ impl<'s> CompressionRun<'s> {
             broken_pairs: sim.broken_pairs(),
             porosity: sample.report.porosity,
             n_automata: n,
-            n_pairs: sim.state().n_pairs(),
+            n_pairs: sample.pairs.len(),
             steps: sim.steps(),
             dt_s: sim.dt_s(),
             dt_factor: sim.dt_s() / crate::timestep::time_unit(material, sample.brick.diameter_m),
@@ -653,6 +656,7 @@ impl<'s> CompressionRun<'s> {
             predictor: engine.numerics.predictor.name(),
             memory_bytes_per_automaton: sim.memory_bytes() as f64 / n as f64,
             elastic_start,
+            new_contacts: sim.contact_searches(),
         };
         let complete = matches!(
             stop,

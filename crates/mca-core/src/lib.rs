@@ -63,6 +63,7 @@
 
 pub mod boundary;
 pub mod compression;
+pub mod contact;
 mod elastic_start;
 pub mod error;
 pub mod fracture;

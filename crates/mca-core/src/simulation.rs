@@ -10,6 +10,7 @@
 use mca_lattice::Sample;
 
 use crate::boundary::{BoundaryCondition, Prescribed};
+use crate::contact::ContactSearch;
 use crate::error::{CoreError, check};
 use crate::fracture::Fracture;
 use crate::law::{RotationLaw, RotationLawKind};
@@ -93,6 +94,11 @@ pub struct InteractionModel {
     pub rotation_stiffness_factor: f64,
     /// Fracture criterion. Default Mises (S0).
     pub fracture: Fracture,
+    /// New contacts ([`crate::contact`]): automata that were not neighbours at the start get an
+    /// unlinked pair when they come within d of each other, so that they resist overlap. Default
+    /// off: the pair list is the packing's nearest neighbours for the whole run, as in the
+    /// paper's description (pairs are formed in the initial structure) and the reference code.
+    pub new_contacts: bool,
 }
 
 impl Default for InteractionModel {
@@ -103,6 +109,7 @@ impl Default for InteractionModel {
             rotation_law: RotationLawKind::PaperEq14,
             rotation_stiffness_factor: 1.0,
             fracture: Fracture::default(),
+            new_contacts: false,
         }
     }
 }
@@ -234,6 +241,8 @@ pub struct SimulationSnapshot {
     steps: u64,
     broken: usize,
     dt_s: f64,
+    /// The new-contact search's positions and counters (with new contacts on).
+    contact_search: Option<ContactSearch>,
 }
 
 impl SimulationSnapshot {
@@ -275,6 +284,7 @@ pub struct Simulation {
     time_s: f64,
     steps: u64,
     broken: usize,
+    contact_search: Option<ContactSearch>,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -310,8 +320,12 @@ impl Simulation {
             params.numerics.dt_factor,
             params.numerics.dt_s,
         )?;
-        let state = State::new(sample, material, params.model.surface_rule)?;
+        let mut state = State::new(sample, material, params.model.surface_rule)?;
         let pool = thread_pool(params.numerics.threads)?;
+        let contact_search = params
+            .model
+            .new_contacts
+            .then(|| pool.install(|| ContactSearch::start(&mut state)));
         let constants = StepConstants::new(
             material,
             state.radius,
@@ -340,6 +354,7 @@ impl Simulation {
             time_s: 0.0,
             steps: 0,
             broken: 0,
+            contact_search,
         })
     }
 
@@ -400,7 +415,34 @@ impl Simulation {
                 automaton: a,
             });
         }
+        self.search_contacts_if_due();
         Ok(())
+    }
+
+    /// Lists the new contacts when an automaton has moved by half the skin since the last
+    /// search (with new contacts on), and resizes the step workspace to the longer pair list.
+    fn search_contacts_if_due(&mut self) {
+        let Simulation {
+            state,
+            pool,
+            contact_search,
+            workspace,
+            ..
+        } = self;
+        let Some(search) = contact_search.as_mut() else {
+            return;
+        };
+        if search.due(state) && pool.install(|| search.run(state)) > 0 {
+            *workspace = StepWorkspace::new(state.n_automata(), state.n_pairs());
+        }
+    }
+
+    /// The new-contact searches run so far and the pairs they added (`None` with new contacts
+    /// off).
+    pub fn contact_searches(&self) -> Option<(u64, usize)> {
+        self.contact_search
+            .as_ref()
+            .map(|s| (s.searches, s.pairs_added))
     }
 
     /// The evolving part of the simulation now, to continue from later ([`Simulation::restore`]).
@@ -412,6 +454,7 @@ impl Simulation {
             steps: self.steps,
             broken: self.broken,
             dt_s: self.constants.dt,
+            contact_search: self.contact_search.clone(),
         }
     }
 
@@ -433,7 +476,17 @@ impl Simulation {
             });
         }
         let (new, old) = (&snapshot.state, &self.state);
-        if new.n_automata() != old.n_automata() || new.n_pairs() != old.n_pairs() {
+        if snapshot.contact_search.is_some() != self.contact_search.is_some() {
+            return Err(mismatch("new-contact settings"));
+        }
+        // with new contacts the snapshot lists the sample's pairs, then those its searches added
+        let grown = self.contact_search.is_some();
+        let pairs_fit = if grown {
+            new.n_pairs() >= old.n_pairs()
+        } else {
+            new.n_pairs() == old.n_pairs()
+        };
+        if new.n_automata() != old.n_automata() || !pairs_fit {
             return Err(CoreError::CheckpointMismatch {
                 reason: format!(
                     "it has {} automata and {} pairs, this run {} and {}; it belongs to another run",
@@ -446,10 +499,13 @@ impl Simulation {
         }
         let (na, oa) = (&new.automata, &old.automata);
         let (np, op) = (&new.pairs, &old.pairs);
-        if np.first != op.first
-            || np.second != op.second
-            || np.offsets != op.offsets
-            || np.site_pairs != op.site_pairs
+        let m = op.first.len();
+        let same_topology = np.first == op.first
+            && np.second == op.second
+            && np.offsets == op.offsets
+            && np.site_pairs == op.site_pairs;
+        if !(same_topology
+            || grown && np.first[..m] == op.first[..] && np.second[..m] == op.second[..])
         {
             return Err(mismatch("pairs"));
         }
@@ -458,21 +514,25 @@ impl Simulation {
             || na.volume != oa.volume
             || na.strength != oa.strength
             || na.group != oa.group
-            || np.area != op.area
+            || np.area[..m] != op.area[..]
+            || np.sample_pairs != op.sample_pairs
             || new.divisor != old.divisor
             || new.radius.to_bits() != old.radius.to_bits()
             || new.surface_rule != old.surface_rule
         {
             return Err(mismatch("automaton or pair constants"));
         }
-        // the topology is equal to this run's: keep the arrays shared with the sample instead of
-        // holding the snapshot's copy beside them
         let mut state = snapshot.state;
-        state.pairs.first = op.first.clone();
-        state.pairs.second = op.second.clone();
-        state.pairs.offsets = op.offsets.clone();
-        state.pairs.site_pairs = op.site_pairs.clone();
+        if same_topology {
+            // keep the arrays shared with the sample instead of holding the snapshot's copy
+            state.pairs.first = op.first.clone();
+            state.pairs.second = op.second.clone();
+            state.pairs.offsets = op.offsets.clone();
+            state.pairs.site_pairs = op.site_pairs.clone();
+        }
+        self.workspace = StepWorkspace::new(state.n_automata(), state.n_pairs());
         self.state = state;
+        self.contact_search = snapshot.contact_search;
         self.energy = snapshot.energy;
         self.time_s = snapshot.time_s;
         self.steps = snapshot.steps;

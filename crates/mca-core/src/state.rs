@@ -88,6 +88,78 @@ pub struct Pairs {
     pub area: Vec<f64>,
     /// Contact distance r_c of a broken pair: open while r ≥ r_c (∞ while bonded).
     pub contact_distance: Vec<f64>,
+    /// Pairs `0..sample_pairs` are the sample's; those after were added by the new-contact
+    /// search (`crate::contact`) and are contact springs without the many-body term (their
+    /// normal law leaves out the mean stresses: the homogenisation volumes belong to the initial
+    /// neighbourhoods, and a contact beyond them must not raise the mean-stress coupling of an
+    /// automaton past its stable bound).
+    pub sample_pairs: usize,
+}
+
+impl Pairs {
+    /// Appends `new` (automaton pairs i < j, not yet listed) as unlinked pairs at the distance
+    /// and direction of `positions`: open, stress-free, with contact distance `contact_distance`
+    /// and area `area`. The CSR is rebuilt, each automaton's pairs still ascending, so the
+    /// gathers keep their fixed order. The topology stops being shared with the sample.
+    pub fn append_unlinked(
+        &mut self,
+        new: &[(u32, u32)],
+        positions: &[[f64; 3]],
+        contact_distance: f64,
+        area: f64,
+    ) {
+        if new.is_empty() {
+            return;
+        }
+        let n = self.offsets.len() - 1;
+        let first: Vec<u32> = self
+            .first
+            .iter()
+            .copied()
+            .chain(new.iter().map(|e| e.0))
+            .collect();
+        let second: Vec<u32> = self
+            .second
+            .iter()
+            .copied()
+            .chain(new.iter().map(|e| e.1))
+            .collect();
+        for &(i, j) in new {
+            let rv = sub(positions[j as usize], positions[i as usize]);
+            let r = norm(rv);
+            self.state.push(PairState::Open);
+            self.distance.push(r);
+            self.direction.push(scale(rv, 1.0 / r));
+            self.normal_stress.push(0.0);
+            self.strain_first.push(0.0);
+            self.strain_second.push(0.0);
+            self.shear_stress.push([0.0; 3]);
+            self.moment.push([0.0; 3]);
+            self.area.push(area);
+            self.contact_distance.push(contact_distance);
+        }
+        let mut offsets = vec![0u32; n + 1];
+        for p in 0..first.len() {
+            offsets[first[p] as usize + 1] += 1;
+            offsets[second[p] as usize + 1] += 1;
+        }
+        for a in 0..n {
+            offsets[a + 1] += offsets[a];
+        }
+        let mut fill = offsets.clone();
+        let mut site_pairs = vec![0u32; 2 * first.len()];
+        // pair ids ascend along the loop, so each automaton's list comes out ascending
+        for p in 0..first.len() {
+            for a in [first[p], second[p]] {
+                site_pairs[fill[a as usize] as usize] = p as u32;
+                fill[a as usize] += 1;
+            }
+        }
+        self.first = first.into();
+        self.second = second.into();
+        self.offsets = offsets.into();
+        self.site_pairs = site_pairs.into();
+    }
 }
 
 /// The whole state plus the constants every stage needs.
@@ -209,6 +281,7 @@ impl State {
             moment: vec![[0.0; 3]; np],
             area: area_factor.iter().map(|a| a * s0).collect(),
             contact_distance: vec![f64::INFINITY; np],
+            sample_pairs: np,
         };
         Ok(State {
             automata,

@@ -364,7 +364,10 @@ fn predict(
                     let q = q as usize;
                     if p.state[q] != PairState::Open {
                         s += p.area[q] * distance_increment[q];
-                        omega += p.area[q];
+                        // a new contact has no many-body term: it adds no coupling
+                        if q < p.sample_pairs {
+                            omega += p.area[q];
+                        }
                     }
                 }
                 let w = radius / (3.0 * volume[i]);
@@ -411,9 +414,9 @@ fn correct(
                         continue;
                     }
                     let (fi, fj) = (first[q] as usize, second[q] as usize);
+                    let (dsm_i, dsm_j) = many_body_increments(p, q, pass_in, fi, fj);
                     let (de_ij, de_ji, dsig) =
-                        k.normal
-                            .increment(distance_increment[q], pass_in[fi], pass_in[fj]);
+                        k.normal.increment(distance_increment[q], dsm_i, dsm_j);
                     let mut sig = normal_stress[q] + dsig;
                     if state[q] != PairState::Bonded {
                         sig = sig.min(0.0);
@@ -453,9 +456,10 @@ fn pair_update(
         shear_stress,
         moment,
         contact_distance,
+        sample_pairs,
         ..
     } = p;
-    let (first, second) = (&*first, &*second);
+    let (first, second, sample_pairs) = (&*first, &*second, *sample_pairs);
     let (x, w, dsm) = (&a.position, &a.angular_velocity, mean_stress_increment);
     let dt = k.dt;
     (
@@ -515,8 +519,13 @@ fn pair_update(
                     mu[m] = [0.0; 3];
                     continue;
                 }
-                // normal law (spec step 5)
-                let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm[i], dsm[j]);
+                // normal law (spec step 5); a new contact has no many-body term
+                let (dsm_i, dsm_j) = if p0 + m < sample_pairs {
+                    (dsm[i], dsm[j])
+                } else {
+                    (0.0, 0.0)
+                };
+                let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm_i, dsm_j);
                 let s = sig[m] + dsig;
                 eij[m] += de_ij;
                 eji[m] += de_ji;
@@ -742,6 +751,17 @@ fn fracture<C: FractureCriterion>(
             broken
         })
         .sum()
+}
+
+/// The mean-stress increments the normal law of pair `q` sees: its automata's, or none for a
+/// pair added by the new-contact search (a contact spring without the many-body term).
+#[inline(always)]
+fn many_body_increments(p: &Pairs, q: usize, dsm: &[f64], i: usize, j: usize) -> (f64, f64) {
+    if q < p.sample_pairs {
+        (dsm[i], dsm[j])
+    } else {
+        (0.0, 0.0)
+    }
 }
 
 /// The force S_p (σ_p n + τ_p) of pair `q` on its `first` automaton, from the state as the pair

@@ -17,8 +17,8 @@ use mca_core::{CoreError, Observer, RunReport, StaticReport, StopReason};
 use mca_lattice::Sample;
 
 pub use summary::{
-    ClusterCount, ElasticStartFigures, ExplicitFigures, PoreClusterSummary, RunSummary,
-    SampleSummary, StaticFigures,
+    ClusterCount, ElasticStartFigures, ExplicitFigures, NewContactFigures, PoreClusterSummary,
+    RunSummary, SampleSummary, StaticFigures,
 };
 
 use crate::error::{core_error, input_error};
@@ -202,6 +202,12 @@ impl Job {
                     residual_linear: e.residual_linear,
                     residual: e.residual,
                 }),
+                new_contacts: s
+                    .new_contacts
+                    .map(|(searches, pairs_added)| NewContactFigures {
+                        searches,
+                        pairs_added,
+                    }),
             }),
             ..self.provenance()
         }

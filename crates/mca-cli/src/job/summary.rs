@@ -186,6 +186,17 @@ pub struct ExplicitFigures {
     /// branch is the static solve's, and the explicit steps began at `start_strain`.
     #[serde(default)]
     pub elastic_start: Option<ElasticStartFigures>,
+    /// With `engine.new_contacts`: the searches run and the unlinked pairs they added (beyond
+    /// `n_pairs`, the sample's own).
+    #[serde(default)]
+    pub new_contacts: Option<NewContactFigures>,
+}
+
+/// What the new-contact search did in a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NewContactFigures {
+    pub searches: u64,
+    pub pairs_added: usize,
 }
 
 /// Where a run with an elastic start began its explicit dynamics, and what that saved.

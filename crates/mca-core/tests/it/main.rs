@@ -8,6 +8,7 @@ mod elastic_start;
 mod elasticity;
 mod extremes;
 mod helpers;
+mod new_contacts;
 mod properties;
 mod quasistatic;
 mod surface;
