@@ -138,23 +138,8 @@ impl Pairs {
             self.area.push(area);
             self.contact_distance.push(contact_distance);
         }
-        let mut offsets = vec![0u32; n + 1];
-        for p in 0..first.len() {
-            offsets[first[p] as usize + 1] += 1;
-            offsets[second[p] as usize + 1] += 1;
-        }
-        for a in 0..n {
-            offsets[a + 1] += offsets[a];
-        }
-        let mut fill = offsets.clone();
-        let mut site_pairs = vec![0u32; 2 * first.len()];
-        // pair ids ascend along the loop, so each automaton's list comes out ascending
-        for p in 0..first.len() {
-            for a in [first[p], second[p]] {
-                site_pairs[fill[a as usize] as usize] = p as u32;
-                fill[a as usize] += 1;
-            }
-        }
+        let (offsets, site_pairs) =
+            mca_lattice::csr(n, first.iter().copied().zip(second.iter().copied()));
         self.first = first.into();
         self.second = second.into();
         self.offsets = offsets.into();

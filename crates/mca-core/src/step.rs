@@ -414,7 +414,7 @@ fn correct(
                         continue;
                     }
                     let (fi, fj) = (first[q] as usize, second[q] as usize);
-                    let (dsm_i, dsm_j) = many_body_increments(p, q, pass_in, fi, fj);
+                    let (dsm_i, dsm_j) = many_body_increments(q, p.sample_pairs, pass_in, fi, fj);
                     let (de_ij, de_ji, dsig) =
                         k.normal.increment(distance_increment[q], dsm_i, dsm_j);
                     let mut sig = normal_stress[q] + dsig;
@@ -520,11 +520,7 @@ fn pair_update(
                     continue;
                 }
                 // normal law (spec step 5); a new contact has no many-body term
-                let (dsm_i, dsm_j) = if p0 + m < sample_pairs {
-                    (dsm[i], dsm[j])
-                } else {
-                    (0.0, 0.0)
-                };
+                let (dsm_i, dsm_j) = many_body_increments(p0 + m, sample_pairs, dsm, i, j);
                 let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm_i, dsm_j);
                 let s = sig[m] + dsig;
                 eij[m] += de_ij;
@@ -756,8 +752,14 @@ fn fracture<C: FractureCriterion>(
 /// The mean-stress increments the normal law of pair `q` sees: its automata's, or none for a
 /// pair added by the new-contact search (a contact spring without the many-body term).
 #[inline(always)]
-fn many_body_increments(p: &Pairs, q: usize, dsm: &[f64], i: usize, j: usize) -> (f64, f64) {
-    if q < p.sample_pairs {
+fn many_body_increments(
+    q: usize,
+    sample_pairs: usize,
+    dsm: &[f64],
+    i: usize,
+    j: usize,
+) -> (f64, f64) {
+    if q < sample_pairs {
         (dsm[i], dsm[j])
     } else {
         (0.0, 0.0)

@@ -229,27 +229,35 @@ pub struct PairList {
     pub site_pairs: Arc<[u32]>,
 }
 
+/// The CSR of pairs `(first[p], second[p])` over `n` automata, in any pair order: the pairs of
+/// automaton `a` are `site_pairs[offsets[a]..offsets[a + 1]]`, in ascending pair id (the fill
+/// visits the pairs in id order).
+pub fn csr(n: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) -> (Vec<u32>, Vec<u32>) {
+    let mut offsets = vec![0u32; n + 1];
+    let mut count = 0usize;
+    for (a, b) in pairs.clone() {
+        offsets[a as usize + 1] += 1;
+        offsets[b as usize + 1] += 1;
+        count += 1;
+    }
+    for a in 0..n {
+        offsets[a + 1] += offsets[a];
+    }
+    let mut fill = offsets.clone();
+    let mut site_pairs = vec![0u32; 2 * count];
+    for (p, (a, b)) in pairs.enumerate() {
+        for s in [a, b] {
+            site_pairs[fill[s as usize] as usize] = p as u32;
+            fill[s as usize] += 1;
+        }
+    }
+    (offsets, site_pairs)
+}
+
 impl PairList {
     /// Builds the pair arrays and the CSR from sorted, deduplicated edges over `n` automata.
     pub fn from_sorted_edges(n: usize, edges: &[(u32, u32)]) -> PairList {
-        let mut counts = vec![0u32; n + 1];
-        for &(a, b) in edges {
-            counts[a as usize + 1] += 1;
-            counts[b as usize + 1] += 1;
-        }
-        for a in 0..n {
-            counts[a + 1] += counts[a];
-        }
-        let offsets = counts;
-        let mut fill = offsets.clone();
-        let mut site_pairs = vec![0u32; 2 * edges.len()];
-        // pair ids increase along `edges`, so each automaton's list comes out ascending
-        for (p, &(a, b)) in edges.iter().enumerate() {
-            for s in [a, b] {
-                site_pairs[fill[s as usize] as usize] = p as u32;
-                fill[s as usize] += 1;
-            }
-        }
+        let (offsets, site_pairs) = csr(n, edges.iter().copied());
         PairList {
             first: edges.iter().map(|e| e.0).collect(),
             second: edges.iter().map(|e| e.1).collect(),
