@@ -1,11 +1,14 @@
-//! `cargo xtask brittle-study [--preset quick|smoke]`: what shapes the post-peak branch of the
-//! loading diagram. For porous bricks loaded to fracture it varies one model choice at a time
-//! against a stated baseline (the broken-pair friction μ_f, whether broken pairs keep their full
-//! shear and moment resistance in compression, the loading velocity, the relative-rotation law,
-//! the brick size) and reports the strength, the strain at the peak and the strain the diagram
-//! needs after its peak to fall below half the peak (the paper's "sharp drop" for C ≤ 30 %).
-//! The quick preset writes `docs/reports/brittle-diagrams.md`; the smoke preset (a seconds-long
-//! variant, run by `cargo test -p xtask`) only `target/repro/brittle-study/report.md`.
+//! `cargo xtask brittle-study [--preset quick|paper|contacts|contacts-low|smoke]`: what shapes
+//! the post-peak branch of the loading diagram. For porous bricks loaded to fracture it varies
+//! one model choice at a time against a stated baseline (the broken-pair friction μ_f, whether
+//! broken pairs keep their full shear and moment resistance in compression, the loading
+//! velocity, the relative-rotation law, the brick size, the new-contact search) and reports the
+//! strength, the strain at the peak and the strain the diagram needs after its peak to fall
+//! below half the peak (the paper's "sharp drop" for C ≤ 30 %). The quick preset writes
+//! `docs/reports/brittle-diagrams.md`, the paper preset brittle-paper-size.md, the contacts and
+//! contacts-low presets brittle-new-contacts.md and brittle-new-contacts-low.md; the smoke preset
+//! (a seconds-long variant, run by `cargo test -p xtask`) only
+//! `target/repro/brittle-study/report.md`.
 //! `--variants KEY,...` runs only the named variants: their report goes to the output directory
 //! and their pictures (with their data) are published, but the study's report in docs/ is left
 //! alone, since its table needs every variant.
@@ -140,6 +143,24 @@ const VARIANTS: &[Variant] = &[
         only: None,
     },
     Variant {
+        key: "base30mu0start",
+        label: "base 30 (the paper's size for 15–30 %), μ_f = 0, elastic start at 0.9",
+        sets: &["engine.friction=0", "loading.static_start_fraction=0.9"],
+        size: Some((30.0, 45.0)),
+        only: Some(&[0.3]),
+    },
+    Variant {
+        key: "base30mu0startnc",
+        label: "base 30, μ_f = 0, elastic start at 0.9, new contacts",
+        sets: &[
+            "engine.friction=0",
+            "loading.static_start_fraction=0.9",
+            "engine.new_contacts=true",
+        ],
+        size: Some((30.0, 45.0)),
+        only: Some(&[0.3]),
+    },
+    Variant {
         key: "base20v05",
         label: "base 20, μ_f = 0, 0.5 m/s (the velocity check of the Fig. 10 subset)",
         sets: &["engine.friction=0", "loading.velocity_m_s=0.5"],
@@ -158,12 +179,14 @@ type Plan = (f64, f64, Vec<f64>, Vec<u64>, Vec<&'static Variant>);
 const PAPER_SIZE: [&str; 4] = ["base20mu0", PAPER_ONLY[0], PAPER_ONLY[1], PAPER_ONLY[2]];
 
 /// The variants only the paper or contacts presets run (the quick preset runs every other one).
-const PAPER_ONLY: [&str; 5] = [
+const PAPER_ONLY: [&str; 7] = [
     "base20mu0start",
     "base40mu0start",
     "base40mu03start",
     "base20mu0nc",
     "base40mu0startnc",
+    "base30mu0start",
+    "base30mu0startnc",
 ];
 
 /// The contacts preset: the defaults at base 20 (from rest) and base 40 (with the start), each
@@ -173,6 +196,16 @@ const CONTACTS: [&str; 4] = [
     "base20mu0nc",
     "base40mu0start",
     "base40mu0startnc",
+];
+
+/// The contacts-low preset: the same comparison below 40 %, where the paper's diagrams drop
+/// sharply and must keep doing so with new contacts: base 20 (the paper's size below 15 %) at
+/// C = 0.1 and 0.3, base 30 (its size for 15–30 %) at C = 0.3.
+const CONTACTS_LOW: [&str; 4] = [
+    "base20mu0",
+    "base20mu0nc",
+    "base30mu0start",
+    "base30mu0startnc",
 ];
 
 fn preset(name: &str) -> Result<Plan> {
@@ -207,6 +240,16 @@ fn preset(name: &str) -> Result<Plan> {
                 .filter(|v| CONTACTS.contains(&v.key))
                 .collect(),
         )),
+        "contacts-low" => Ok((
+            20.0,
+            30.0,
+            vec![0.1, 0.3],
+            vec![1, 2],
+            VARIANTS
+                .iter()
+                .filter(|v| CONTACTS_LOW.contains(&v.key))
+                .collect(),
+        )),
         "smoke" => Ok((
             4.0,
             6.0,
@@ -220,7 +263,7 @@ fn preset(name: &str) -> Result<Plan> {
         )),
         other => {
             anyhow::bail!(
-                "--preset {other}: allowed values are \"quick\", \"paper\", \"contacts\", \"smoke\""
+                "--preset {other}: allowed values are \"quick\", \"paper\", \"contacts\", \"contacts-low\", \"smoke\""
             )
         }
     }
@@ -261,6 +304,7 @@ fn plotted(preset_name: &str) -> &'static [&'static str] {
     match preset_name {
         "paper" => &["base20mu0start", "base40mu0start", "base40mu03start"],
         "contacts" => &["base40mu0start", "base40mu0startnc"],
+        "contacts-low" => &["base20mu0", "base20mu0nc"],
         _ => &["mu0", "before", "base20mu0"],
     }
 }
@@ -279,6 +323,7 @@ fn published_report(preset_name: &str) -> Option<&'static str> {
         "quick" => Some("brittle-diagrams.md"),
         "paper" => Some("brittle-paper-size.md"),
         "contacts" => Some("brittle-new-contacts.md"),
+        "contacts-low" => Some("brittle-new-contacts-low.md"),
         _ => None,
     }
 }
@@ -390,12 +435,14 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
             "The post-peak branch at the paper's size for C ≥ 40 %"
         } else if preset_name == "contacts" {
             "The post-peak branch with new contacts"
+        } else if preset_name == "contacts-low" {
+            "The post-peak branch with new contacts below 40 % porosity"
         } else {
             "What shapes the post-peak branch"
         },
         variants_flag,
         common::cost_line(&results, wall),
-        if preset_name == "paper" || preset_name == "contacts" {
+        if preset_name == "paper" || preset_name.starts_with("contacts") {
             ""
         } else {
             " (one solid brick). One choice is changed at a time against the baseline"
@@ -428,7 +475,19 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
              than 1 % strain after it) appear once those contacts exist?\n"
         )?;
     }
-    let contacts_column = preset_name == "contacts";
+    if preset_name == "contacts-low" {
+        writeln!(
+            md,
+            "The control of docs/reports/brittle-new-contacts.md below 40 %: the same runs without \
+             and with new contacts (`engine.new_contacts = true`, docs/model.md \"New contacts\"), \
+             at the paper's size below 15 % (base 20, from rest) and for 15–30 % (base 30, from \
+             the static solution at 0.9 of the predicted first break). The paper describes, for \
+             C ≤ 30 %, \"rapid propagation of the main crack and a sharp drop\": the question is \
+             whether the diagrams still fall below half their peak within 1 % strain once the \
+             crack faces and fragments touch.\n"
+        )?;
+    }
+    let contacts_column = preset_name.starts_with("contacts");
     writeln!(
         md,
         "| variant | C | strength (MPa), per seed | strain at peak (%) | to half (%) | peak not passed |{}\n| --- | --- | --- | --- | --- | --- |{}",

@@ -387,7 +387,9 @@ choices have their own generated reports:
   peak, which the fixed pair list leaves out (`cargo xtask contact-check`).
 - [brittle-new-contacts.md](brittle-new-contacts.md): the post-peak branch at 20 and 40 µm,
   C = 0.4 and 0.5, without and with the neighbour search that forms those contacts
-  (`engine.new_contacts`; `cargo xtask brittle-study --preset contacts`).
+  (`engine.new_contacts`; `cargo xtask brittle-study --preset contacts`), and
+  [brittle-new-contacts-low.md](brittle-new-contacts-low.md): the same below 40 %, at 20 and
+  30 µm, C = 0.1 and 0.3 (`--preset contacts-low`).
 - [static-start.md](static-start.md): the elastic start of fracture runs against runs from
   rest: strength, strain at the peak, steps saved (`cargo xtask static-start-check`).
 

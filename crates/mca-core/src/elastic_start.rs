@@ -46,6 +46,7 @@ pub(crate) fn impose(
     for i in 0..x0.len() {
         let (u, th) = (field.displacement[i], field.rotation[i]);
         a.position[i] = add(x0[i], u);
+        a.reference_position[i] = a.position[i];
         a.rotation[i] = th;
         a.velocity[i] = scale(u, strain_rate_per_field);
         a.angular_velocity[i] = scale(th, strain_rate_per_field);
@@ -66,7 +67,6 @@ pub(crate) fn impose(
         p.state[q] = PairState::Bonded;
         p.contact_distance[q] = f64::INFINITY;
         p.distance[q] = r;
-        p.direction[q] = n;
         p.normal_stress[q] = g / radius * dr + 0.5 * d * (sm_i + sm_j);
         let e_ij = dr / (2.0 * radius) + d / (4.0 * g) * (sm_j - sm_i);
         p.strain_first[q] = e_ij;

@@ -2,7 +2,7 @@
 //! pair quantity, indexed by `u32` ids (docs/model.md, "State and inertia").
 //!
 //! Owns: the layout, the construction from an `mca_lattice::Sample` (mass, inertia, volume,
-//! contact areas, initial distances and directions). Every array has one meaning between steps,
+//! contact areas, initial distances). Every array has one meaning between steps,
 //! so observers may read any of them; the intermediate values the stages hand each other within
 //! a step live in the step workspace of the simulation, not here. Knows nothing about the order
 //! of the stages or about loading.
@@ -36,6 +36,11 @@ pub enum PairState {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Automata {
     pub position: Vec<[f64; 3]>,
+    /// The positions at the end of the last completed step (at construction, the sample's): the
+    /// reference of the pair directions n^n = (x_j − x_i)/r^n. Equal to `position` between steps
+    /// unless `position` was moved, which imposes that displacement over the next step. Kept per
+    /// automaton (24 bytes) instead of a direction per pair (24 bytes × about 6 pairs).
+    pub reference_position: Vec<[f64; 3]>,
     pub velocity: Vec<[f64; 3]>,
     /// Rotation vector θ, summed as small rotations (docs/model.md, "State and inertia").
     pub rotation: Vec<[f64; 3]>,
@@ -72,9 +77,11 @@ pub struct Pairs {
     pub offsets: Arc<[u32]>,
     pub site_pairs: Arc<[u32]>,
     pub state: Vec<PairState>,
-    /// Distance r^n and direction n^n at the last completed step (the reference of the increment).
+    /// Distance r^n at the last completed step (the reference of the increment). The direction
+    /// n^n is not stored: it is (x_j − x_i)/r^n of the reference positions
+    /// ([`State::pair_direction`]), bit for bit the value the step formed, since every writer of
+    /// `distance` takes r as the norm of that same difference.
     pub distance: Vec<f64>,
-    pub direction: Vec<[f64; 3]>,
     /// Normal specific force σ_p (Pa, tension-positive).
     pub normal_stress: Vec<f64>,
     /// Strains ε_ij (of `first`) and ε_ji (of `second`); q = R(1 + ε).
@@ -129,7 +136,6 @@ impl Pairs {
             let r = norm(rv);
             self.state.push(PairState::Open);
             self.distance.push(r);
-            self.direction.push(scale(rv, 1.0 / r));
             self.normal_stress.push(0.0);
             self.strain_first.push(0.0);
             self.strain_second.push(0.0);
@@ -233,10 +239,13 @@ impl State {
         }
         let (divisor, area_factor) =
             divisors_and_areas(rule, n, &pl.first, &pl.second, &direction, &loaded, packing);
+        // the state does not keep the directions (`State::pair_direction` forms them)
+        drop(direction);
         let c_bulk = packing.coordination() as f64 / 3.0;
         let zeros3 = vec![[0.0; 3]; n];
         let automata = Automata {
             position: sample.positions.clone(),
+            reference_position: sample.positions.clone(),
             velocity: zeros3.clone(),
             rotation: zeros3.clone(),
             angular_velocity: zeros3.clone(),
@@ -258,7 +267,6 @@ impl State {
             site_pairs: pl.site_pairs.clone(),
             state: vec![PairState::Bonded; np],
             distance,
-            direction,
             normal_stress: vec![0.0; np],
             strain_first: vec![0.0; np],
             strain_second: vec![0.0; np],
@@ -285,6 +293,16 @@ impl State {
 
     pub fn n_pairs(&self) -> usize {
         self.pairs.first.len()
+    }
+
+    /// The unit direction n^n of pair `q`, from `first` to `second`: (x_j − x_i)/r of the
+    /// reference positions and the stored distance r, bit for bit the direction the last step
+    /// used (r is the norm of that difference).
+    pub fn pair_direction(&self, q: usize) -> [f64; 3] {
+        let p = &self.pairs;
+        let x = &self.automata.reference_position;
+        let rv = sub(x[p.second[q] as usize], x[p.first[q] as usize]);
+        scale(rv, 1.0 / p.distance[q])
     }
 
     /// Number of pairs that are no longer bonded.
@@ -343,6 +361,7 @@ impl State {
         // the shared topology counts in full: the state keeps it alive
         let u = |v: &Arc<[u32]>| v.len() * 4;
         v3(&a.position)
+            + v3(&a.reference_position)
             + v3(&a.velocity)
             + v3(&a.rotation)
             + v3(&a.angular_velocity)
@@ -362,7 +381,6 @@ impl State {
             + u(&p.site_pairs)
             + p.state.capacity()
             + f(&p.distance)
-            + v3(&p.direction)
             + f(&p.normal_stress)
             + f(&p.strain_first)
             + f(&p.strain_second)

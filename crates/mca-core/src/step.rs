@@ -434,8 +434,9 @@ fn correct(
 }
 
 /// Stage F: the pair laws. Reads Δr from `increment_then_arm` and overwrites it with the contact
-/// arm q_ij for the gather; reads r^(n+1) from `next_distance`. The pair force on `first`,
-/// S_p (σ_p n + τ_p), is left for the gather to form from the updated state.
+/// arm q_ij for the gather; reads r^(n+1) from `next_distance` and forms n^n from the reference
+/// positions and r^n. The pair force on `first`, S_p (σ_p n + τ_p), is left for the gather to
+/// form from the updated state.
 fn pair_update(
     a: &Automata,
     p: &mut Pairs,
@@ -449,7 +450,6 @@ fn pair_update(
         second,
         state,
         distance,
-        direction,
         normal_stress,
         strain_first,
         strain_second,
@@ -460,12 +460,16 @@ fn pair_update(
         ..
     } = p;
     let (first, second, sample_pairs) = (&*first, &*second, *sample_pairs);
-    let (x, w, dsm) = (&a.position, &a.angular_velocity, mean_stress_increment);
+    let (x, xp, w, dsm) = (
+        &a.position,
+        &a.reference_position,
+        &a.angular_velocity,
+        mean_stress_increment,
+    );
     let dt = k.dt;
     (
         state.par_chunks_mut(PAIR_CHUNK),
         distance.par_chunks_mut(PAIR_CHUNK),
-        direction.par_chunks_mut(PAIR_CHUNK),
         normal_stress.par_chunks_mut(PAIR_CHUNK),
         strain_first.par_chunks_mut(PAIR_CHUNK),
         strain_second.par_chunks_mut(PAIR_CHUNK),
@@ -476,7 +480,7 @@ fn pair_update(
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (st, rr, nn, sig, eij, eji, tau, mu, rc, dr_arm))| {
+        .for_each(|(c, (st, rr, sig, eij, eji, tau, mu, rc, dr_arm))| {
             let p0 = c * PAIR_CHUNK;
             let len = st.len();
             // equal lengths let the compiler drop the per-element bounds checks
@@ -485,9 +489,8 @@ fn pair_update(
                 &second[p0..p0 + len],
                 &next_distance[p0..p0 + len],
             );
-            let (rr, nn, sig, eij, eji) = (
+            let (rr, sig, eij, eji) = (
                 &mut rr[..len],
-                &mut nn[..len],
                 &mut sig[..len],
                 &mut eij[..len],
                 &mut eji[..len],
@@ -509,10 +512,10 @@ fn pair_update(
                 let dr = dr_arm[m];
                 // from here on the slot holds the contact arm q_ij for the gather
                 dr_arm[m] = 0.5 * r;
-                let n_old = nn[m];
+                // n^n as the previous step formed it: (x_j − x_i)/r^n of its positions
+                let n_old = scale(sub(xp[j], xp[i]), 1.0 / rr[m]);
                 let dphi = cross(n_old, n);
                 rr[m] = r;
-                nn[m] = n;
                 if st[m] == PairState::Open {
                     sig[m] = 0.0;
                     tau[m] = [0.0; 3];
@@ -566,7 +569,8 @@ fn pair_update(
 }
 
 /// Stage G: gathers F_i, M_i and σ_i over each automaton's pairs in ascending order, the work of
-/// the internal forces over the step, then the final kick and the boundary velocities.
+/// the internal forces over the step, then the final kick and the boundary velocities; the
+/// positions become the reference of the next step's directions.
 fn gather_kick(
     a: &mut Automata,
     p: &Pairs,
@@ -577,6 +581,7 @@ fn gather_kick(
 ) {
     let Automata {
         position,
+        reference_position,
         velocity,
         angular_velocity,
         force,
@@ -601,11 +606,12 @@ fn gather_kick(
         mean_stress_prev.par_chunks_mut(AUTOMATON_CHUNK),
         velocity.par_chunks_mut(AUTOMATON_CHUNK),
         angular_velocity.par_chunks_mut(AUTOMATON_CHUNK),
+        reference_position.par_chunks_mut(AUTOMATON_CHUNK),
         partials.par_iter_mut(),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (fo, to, sg, sm, smp, v, w, part))| {
+        .for_each(|(c, (fo, to, sg, sm, smp, v, w, xr, part))| {
             let i0 = c * AUTOMATON_CHUNK;
             let mut kinetic = 0.0;
             let mut work = 0.0;
@@ -617,8 +623,13 @@ fn gather_kick(
                 let mut s9 = [0.0; 9];
                 for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
                     let q = q as usize;
-                    let n = p.direction[q];
-                    let fp = pair_force(p, q);
+                    // n^(n+1) as the pair stage formed it: (x_j − x_i)/r^(n+1)
+                    let rv = sub(
+                        position[p.second[q] as usize],
+                        position[p.first[q] as usize],
+                    );
+                    let n = scale(rv, 1.0 / p.distance[q]);
+                    let fp = pair_force(p, q, n);
                     // the contact arm q_ij left by the pair stage; q_ji = r − q_ij
                     let q_ij = contact_arm[q];
                     let sm_ = scale(p.moment[q], p.area[q]);
@@ -666,6 +677,7 @@ fn gather_kick(
                 // one test: a NaN or an infinity anywhere makes the sum non-finite (the products
                 // with 0.0 keep the magnitudes irrelevant and cannot overflow a finite value)
                 let x = position[i];
+                xr[m] = x;
                 let probe = (f[0] + f[1] + f[2] + t[0] + t[1] + t[2]) * 0.0
                     + (vi[0] + vi[1] + vi[2] + wi[0] + wi[1] + wi[2]) * 0.0
                     + (x[0] + x[1] + x[2]) * 0.0;
@@ -766,16 +778,11 @@ fn many_body_increments(
     }
 }
 
-/// The force S_p (σ_p n + τ_p) of pair `q` on its `first` automaton, from the state as the pair
-/// stage left it (zero for an open pair, whose σ_p and τ_p are zero).
+/// The force S_p (σ_p n + τ_p) of pair `q` with direction `n` on its `first` automaton, from the
+/// state as the pair stage left it (zero for an open pair, whose σ_p and τ_p are zero).
 #[inline(always)]
-fn pair_force(p: &Pairs, q: usize) -> [f64; 3] {
-    let (n, s, t, sa) = (
-        p.direction[q],
-        p.normal_stress[q],
-        p.shear_stress[q],
-        p.area[q],
-    );
+fn pair_force(p: &Pairs, q: usize, n: [f64; 3]) -> [f64; 3] {
+    let (s, t, sa) = (p.normal_stress[q], p.shear_stress[q], p.area[q]);
     [
         sa * (s * n[0] + t[0]),
         sa * (s * n[1] + t[1]),
@@ -799,7 +806,7 @@ fn pair_tensor(wi: f64, si: &[f64; 6], sj: &[f64; 6]) -> [f64; 6] {
 }
 
 /// Recomputes the forces F_i, torques M_i, stresses σ_i and mean stresses σm_i of every automaton
-/// from the pair histories as they stand (σ_p, τ_p, μ_p, ε_ij, ε_ji, r, n), without moving
+/// from the pair histories as they stand (σ_p, τ_p, μ_p, ε_ij, ε_ji, r; n from the positions), without moving
 /// anything: the contact arms of stage F, then the gather of stage G with a zero time step (no
 /// kick, no work). Afterwards σm^(n−1) = σm^n, as in a steady state. For a state
 /// set up between steps (the elastic start of a loading run).

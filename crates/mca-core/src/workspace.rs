@@ -4,7 +4,8 @@
 //!
 //! To keep the memory per automaton down, a buffer carries two quantities in turn, and a value
 //! that a later stage can recompute from the state as cheaply as it could read it back (the
-//! pair force, from σ_p, τ_p, S_p and n) is not kept at all; the stages that write and read
+//! pair force, from σ_p, τ_p, S_p and n; the direction n, from the positions and r, `State::pair_direction`) is not kept
+//! at all; the stages that write and read
 //! each buffer are listed on the field, and the stage kernels take the buffers as slices named
 //! by what they hold in that stage. No value is read outside the step
 //! that wrote it: each quantity is written for every automaton or pair before any stage reads

@@ -116,7 +116,9 @@ impl StaticOperator {
             second: p.second.clone(),
             offsets: p.offsets.clone(),
             site_pairs: p.site_pairs.clone(),
-            normal: p.direction.clone(),
+            normal: (0..p.first.len())
+                .map(|q| state.pair_direction(q))
+                .collect(),
             half_r: p.distance.iter().map(|r| 0.5 * r).collect(),
             area: p.area.clone(),
             area_factor,

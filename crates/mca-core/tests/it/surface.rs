@@ -29,7 +29,7 @@ fn impose(sim: &mut Simulation, sigma: [[f64; 3]; 3]) {
     let st: &mut State = sim.state_mut();
     let np = st.n_pairs();
     for p in 0..np {
-        let n = st.pairs.direction[p];
+        let n = st.pair_direction(p);
         let sn = [0, 1, 2].map(|a| (0..3).map(|b| sigma[a][b] * n[b]).sum::<f64>());
         let pn = sn[0] * n[0] + sn[1] * n[1] + sn[2] * n[2];
         st.pairs.normal_stress[p] = pn;
@@ -121,7 +121,7 @@ fn load_across_a_plane_misses_only_the_edges() {
             let (i, j) = (st.pairs.first[p] as usize, st.pairs.second[p] as usize);
             let (zi, zj) = (sample.lattice[i][2], sample.lattice[j][2]);
             if zi.min(zj) == k_mid && zi.max(zj) == k_mid + 1 {
-                load += st.pairs.area[p] * st.pairs.direction[p][2].abs();
+                load += st.pairs.area[p] * st.pair_direction(p)[2].abs();
             }
         }
         let ratio = load / (n_layer * d * d);
@@ -140,7 +140,7 @@ fn tensor_of_exact_tractions(st: &State, a: usize, sigma: [[f64; 3]; 3]) -> [[f6
         if st.pairs.first[p] as usize != a && st.pairs.second[p] as usize != a {
             continue;
         }
-        let n = st.pairs.direction[p];
+        let n = st.pair_direction(p);
         let sn = [0, 1, 2].map(|r| (0..3).map(|c| sigma[r][c] * n[c]).sum::<f64>());
         for r in 0..3 {
             for c in 0..3 {
