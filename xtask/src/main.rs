@@ -370,6 +370,8 @@ choices have their own generated reports:
   0.3, 0.5.
 - [fig10-subset.md](fig10-subset.md): Fig. 10 at the paper's sizes for C = 0–30 % (explicit
   dynamics to fracture; `cargo xtask reproduce-fig10 --preset subset`).
+- [fig8-paper.md](fig8-paper.md): Fig. 8 at the paper's sizes, one diagram per porosity
+  0–50 %, with new contacts (`cargo xtask reproduce-fig8 --preset paper`).
 - [rotation-law.md](rotation-law.md): the relative-rotation law of the paper's Eq. 14 against
   the MCA authors' public code's, static moduli against porosity (`cargo xtask
   rotation-study`).
