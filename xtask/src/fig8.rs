@@ -56,6 +56,14 @@ pub fn run(preset_name: &str, out: &Path, parallel: usize) -> Result<()> {
              the peak within 1 % strain after it.\n"
         )?;
     }
+    if sized {
+        writeln!(
+            md,
+            "Each porosity runs at its representative size (the preset's `[[sizes]]`); the solid \
+             bricks of the larger sizes are those sizes' references (E0, σ0), and the paper's \
+             solid diagram is the one of the smallest size.\n"
+        )?;
+    }
     writeln!(
         md,
         "| C |{} E_eff (GPa) | strength (MPa) | strain at peak (%) | strain from peak to half the peak (%) | final stress / peak | broken pairs |{} stop |\n| --- |{} --- | --- | --- | --- | --- | --- |{} --- |",
