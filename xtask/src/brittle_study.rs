@@ -208,6 +208,11 @@ const CONTACTS_LOW: [&str; 4] = [
     "base30mu0startnc",
 ];
 
+/// The variants whose keys are in `keys`, in the table's order.
+fn named(keys: &[&str]) -> Vec<&'static Variant> {
+    VARIANTS.iter().filter(|v| keys.contains(&v.key)).collect()
+}
+
 fn preset(name: &str) -> Result<Plan> {
     match name {
         "quick" => Ok((
@@ -220,36 +225,9 @@ fn preset(name: &str) -> Result<Plan> {
                 .filter(|v| !PAPER_ONLY.contains(&v.key))
                 .collect(),
         )),
-        "paper" => Ok((
-            40.0,
-            60.0,
-            vec![0.4, 0.5],
-            vec![1, 2],
-            VARIANTS
-                .iter()
-                .filter(|v| PAPER_SIZE.contains(&v.key))
-                .collect(),
-        )),
-        "contacts" => Ok((
-            40.0,
-            60.0,
-            vec![0.4, 0.5],
-            vec![1, 2],
-            VARIANTS
-                .iter()
-                .filter(|v| CONTACTS.contains(&v.key))
-                .collect(),
-        )),
-        "contacts-low" => Ok((
-            20.0,
-            30.0,
-            vec![0.1, 0.3],
-            vec![1, 2],
-            VARIANTS
-                .iter()
-                .filter(|v| CONTACTS_LOW.contains(&v.key))
-                .collect(),
-        )),
+        "paper" => Ok((40.0, 60.0, vec![0.4, 0.5], vec![1, 2], named(&PAPER_SIZE))),
+        "contacts" => Ok((40.0, 60.0, vec![0.4, 0.5], vec![1, 2], named(&CONTACTS))),
+        "contacts-low" => Ok((20.0, 30.0, vec![0.1, 0.3], vec![1, 2], named(&CONTACTS_LOW))),
         "smoke" => Ok((
             4.0,
             6.0,

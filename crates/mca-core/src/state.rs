@@ -300,9 +300,8 @@ impl State {
     /// used (r is the norm of that difference).
     pub fn pair_direction(&self, q: usize) -> [f64; 3] {
         let p = &self.pairs;
-        let x = &self.automata.reference_position;
-        let rv = sub(x[p.second[q] as usize], x[p.first[q] as usize]);
-        scale(rv, 1.0 / p.distance[q])
+        let (i, j) = (p.first[q] as usize, p.second[q] as usize);
+        direction(&self.automata.reference_position, i, j, p.distance[q])
     }
 
     /// Number of pairs that are no longer bonded.
@@ -391,6 +390,14 @@ impl State {
             + f(&self.divisor)
             + size_of_val(self)
     }
+}
+
+/// The unit direction (x_j − x_i)/r from automaton i to j, with r the norm of that difference
+/// (stored or computed earlier). Every reader of a pair direction forms it here, so the step,
+/// the gather and the observers see the same bits.
+#[inline(always)]
+pub(crate) fn direction(x: &[[f64; 3]], i: usize, j: usize, r: f64) -> [f64; 3] {
+    scale(sub(x[j], x[i]), 1.0 / r)
 }
 
 #[inline(always)]

@@ -34,7 +34,9 @@ use crate::boundary::Prescribed;
 use crate::fracture::{Fracture, FractureCriterion};
 use crate::law::{CoulombContact, NormalLaw, Rotation, RotationLaw, ShearLaw};
 use crate::material::Material;
-use crate::state::{Automata, PairState, Pairs, State, add, cross, dot, norm, scale, sub};
+use crate::state::{
+    Automata, PairState, Pairs, State, add, cross, direction, dot, norm, scale, sub,
+};
 use crate::workspace::StepWorkspace;
 
 /// Pairs per parallel work item.
@@ -513,7 +515,7 @@ fn pair_update(
                 // from here on the slot holds the contact arm q_ij for the gather
                 dr_arm[m] = 0.5 * r;
                 // n^n as the previous step formed it: (x_j − x_i)/r^n of its positions
-                let n_old = scale(sub(xp[j], xp[i]), 1.0 / rr[m]);
+                let n_old = direction(xp, i, j, rr[m]);
                 let dphi = cross(n_old, n);
                 rr[m] = r;
                 if st[m] == PairState::Open {
@@ -624,11 +626,8 @@ fn gather_kick(
                 for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
                     let q = q as usize;
                     // n^(n+1) as the pair stage formed it: (x_j − x_i)/r^(n+1)
-                    let rv = sub(
-                        position[p.second[q] as usize],
-                        position[p.first[q] as usize],
-                    );
-                    let n = scale(rv, 1.0 / p.distance[q]);
+                    let (fi, fj) = (p.first[q] as usize, p.second[q] as usize);
+                    let n = direction(position, fi, fj, p.distance[q]);
                     let fp = pair_force(p, q, n);
                     // the contact arm q_ij left by the pair stage; q_ji = r − q_ij
                     let q_ij = contact_arm[q];
