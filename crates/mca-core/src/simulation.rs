@@ -607,9 +607,13 @@ impl Simulation {
         };
     }
 
-    /// Memory held by the state and the step workspace, in bytes (capacities of every array).
+    /// Memory held by the state, the step workspace and, with new contacts on, the search's
+    /// reference positions, in bytes (capacities of every array).
     pub fn memory_bytes(&self) -> usize {
-        self.state.memory_bytes() + self.workspace.memory_bytes()
+        let search = self.contact_search.as_ref().map_or(0, |s| {
+            s.reference.capacity() * std::mem::size_of::<[f64; 3]>()
+        });
+        self.state.memory_bytes() + self.workspace.memory_bytes() + search
     }
 
     /// Mutable access for set-up (initial velocities, imposed displacements in tests). Changing
@@ -661,5 +665,74 @@ impl Simulation {
             .iter()
             .map(|&a| self.state.automata.force[a as usize][2])
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use mca_lattice::{BrickSpec, Packing, PoreSpec};
+
+    use super::*;
+
+    /// `refresh_forces` recomputes, from the histories a step leaves, the forces, torques and
+    /// stresses that step's gather wrote, bit for bit: the elastic start relies on it to seed a
+    /// run with the state a step would have produced (the contact arms must be formed as the
+    /// pair stage forms them).
+    #[test]
+    fn refresh_forces_reproduces_the_gather_of_a_step() {
+        let sample = Sample::build(
+            BrickSpec {
+                packing: Packing::Fcc,
+                diameter_m: 1e-6,
+                base: 5.0,
+                height: 6.0,
+            },
+            PoreSpec {
+                porosity: 0.2,
+                seed: 3,
+                ..PoreSpec::default()
+            },
+        )
+        .unwrap();
+        let mut sim = Simulation::new(
+            &sample,
+            &Material::zro2(f64::INFINITY),
+            &EngineParams::default(),
+        )
+        .unwrap();
+        // an irregular motion, so that every pair carries normal, shear and moment histories
+        // and unequal strains ε_ij ≠ ε_ji
+        for (i, (v, w)) in {
+            let a = &mut sim.state_mut().automata;
+            a.velocity.iter_mut().zip(a.angular_velocity.iter_mut())
+        }
+        .enumerate()
+        {
+            let x = i as f64;
+            *v = [(1.3 * x).sin(), (0.7 * x).cos(), (2.1 * x).sin()];
+            *w = [
+                1e5 * (0.9 * x).cos(),
+                1e5 * (1.7 * x).sin(),
+                1e5 * (0.4 * x).cos(),
+            ];
+        }
+        for _ in 0..40 {
+            sim.step().unwrap();
+        }
+        let a = &sim.state().automata;
+        let (force, torque, stress) = (a.force.clone(), a.torque.clone(), a.stress.clone());
+        sim.refresh_forces();
+        let a = &sim.state().automata;
+        // the number of components whose bits differ (a count, not a dump of every value)
+        fn differing<const N: usize>(x: &[[f64; N]], y: &[[f64; N]]) -> usize {
+            x.iter()
+                .flatten()
+                .zip(y.iter().flatten())
+                .filter(|(u, v)| u.to_bits() != v.to_bits())
+                .count()
+        }
+        assert_eq!(differing(&a.force, &force), 0, "force components differ");
+        assert_eq!(differing(&a.torque, &torque), 0, "torque components differ");
+        assert_eq!(differing(&a.stress, &stress), 0, "stress components differ");
     }
 }

@@ -832,9 +832,10 @@ pub(crate) fn refresh_forces(
                     arm[m] = 0.5 * r;
                     continue;
                 }
-                // the arms of the pair stage: q_ij + q_ji = r
+                // the arms exactly as the pair stage forms them (q_ij + q_ji = r), so that the
+                // forces refreshed from a step's histories are that step's bit for bit
                 let (qa, qb) = (1.0 + p.strain_first[q], 1.0 + p.strain_second[q]);
-                arm[m] = qa * r / (qa + qb);
+                arm[m] = qa * (r / (qa + qb));
             }
         });
     let at_rest = StepConstants { dt: 0.0, ..*k };

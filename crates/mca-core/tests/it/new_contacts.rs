@@ -228,3 +228,21 @@ fn a_snapshot_with_new_contacts_continues_bit_identically() {
     let mut c = Simulation::new(&s, &zro2_elastic(), &with_new_contacts(false, 1)).unwrap();
     assert!(c.restore(a.snapshot()).is_err());
 }
+
+/// The memory a simulation reports counts the search's reference positions (one per automaton)
+/// on top of the state and workspace: on an fcc brick no pair is added at the start (no two
+/// automata start within the cutoff), so the difference is exactly that array.
+#[test]
+fn memory_counts_the_search_reference() {
+    let s = fcc(4.0, 4.0, 0.0, 1);
+    let off = Simulation::new(&s, &zro2_elastic(), &with_new_contacts(false, 1)).unwrap();
+    let on = Simulation::new(&s, &zro2_elastic(), &with_new_contacts(true, 1)).unwrap();
+    assert_eq!(on.state().n_pairs(), off.state().n_pairs());
+    assert!(
+        on.memory_bytes() >= off.memory_bytes() + 24 * s.len(),
+        "with the search {} B, without {} B, {} automata",
+        on.memory_bytes(),
+        off.memory_bytes(),
+        s.len()
+    );
+}
