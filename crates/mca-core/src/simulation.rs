@@ -339,7 +339,7 @@ impl Simulation {
             ..constants
         };
         let chunks = state.n_automata().div_ceil(AUTOMATON_CHUNK);
-        let workspace = StepWorkspace::new(state.n_automata(), state.n_pairs());
+        let workspace = StepWorkspace::new(&state, pool.current_num_threads());
         Ok(Simulation {
             state,
             workspace,
@@ -433,7 +433,7 @@ impl Simulation {
             return;
         };
         if search.due(state) && pool.install(|| search.run(state)) > 0 {
-            *workspace = StepWorkspace::new(state.n_automata(), state.n_pairs());
+            *workspace = StepWorkspace::new(state, pool.current_num_threads());
         }
     }
 
@@ -530,7 +530,7 @@ impl Simulation {
             state.pairs.offsets = op.offsets.clone();
             state.pairs.site_pairs = op.site_pairs.clone();
         }
-        self.workspace = StepWorkspace::new(state.n_automata(), state.n_pairs());
+        self.workspace = StepWorkspace::new(&state, self.pool.current_num_threads());
         self.state = state;
         self.contact_search = snapshot.contact_search;
         self.energy = snapshot.energy;
@@ -734,5 +734,78 @@ mod tests {
         assert_eq!(differing(&a.force, &force), 0, "force components differ");
         assert_eq!(differing(&a.torque, &torque), 0, "torque components differ");
         assert_eq!(differing(&a.stress, &stress), 0, "stress components differ");
+    }
+
+    /// The pair stage's pair-ordered sums give the CSR gather's forces, torques, stresses and
+    /// trajectories bit for bit, through fracture: the same run with the blocks planned and
+    /// with them removed (the gather of every automaton over its pair list).
+    #[test]
+    fn pair_ordered_sums_equal_the_csr_gather() {
+        let sample = Sample::build(
+            BrickSpec {
+                packing: Packing::Fcc,
+                diameter_m: 1e-6,
+                base: 6.0,
+                height: 9.0,
+            },
+            PoreSpec {
+                porosity: 0.3,
+                seed: 5,
+                ..PoreSpec::default()
+            },
+        )
+        .unwrap();
+        let run = |threads: usize, blocks: bool| {
+            let params = EngineParams {
+                numerics: Numerics {
+                    threads,
+                    ..Numerics::default()
+                },
+                ..EngineParams::default()
+            };
+            let mut sim = Simulation::new(&sample, &Material::zro2(2e8), &params).unwrap();
+            if !blocks {
+                sim.workspace.blocks.clear();
+                sim.workspace.sums.clear();
+            }
+            let bc = crate::boundary::UniaxialCompression {
+                velocity_m_s: 20.0,
+                ramp_time_s: 1e-9,
+            };
+            sim.set_boundary(Box::new(bc), &[&sample.bottom, &sample.top])
+                .unwrap();
+            for _ in 0..600 {
+                sim.step().unwrap();
+            }
+            sim
+        };
+        let reference = run(1, false);
+        assert!(reference.broken_pairs() > 0, "the run must break pairs");
+        for (threads, blocks) in [(1, true), (2, true), (3, true)] {
+            let sim = run(threads, blocks);
+            assert!(!sim.workspace.blocks.is_empty());
+            let (a, b) = (&sim.state().automata, &reference.state().automata);
+            let same = |x: &[[f64; 3]], y: &[[f64; 3]]| {
+                x.iter()
+                    .flatten()
+                    .zip(y.iter().flatten())
+                    .all(|(u, v)| u.to_bits() == v.to_bits())
+            };
+            assert!(
+                same(&a.position, &b.position),
+                "positions, {threads} threads"
+            );
+            assert!(same(&a.force, &b.force), "forces, {threads} threads");
+            assert!(same(&a.torque, &b.torque), "torques, {threads} threads");
+            assert!(
+                a.stress
+                    .iter()
+                    .flatten()
+                    .zip(b.stress.iter().flatten())
+                    .all(|(u, v)| u.to_bits() == v.to_bits()),
+                "stresses, {threads} threads"
+            );
+            assert_eq!(sim.broken_pairs(), reference.broken_pairs());
+        }
     }
 }

@@ -7,8 +7,8 @@
 //! | B `distances` | pairs | r^(n+1), Δr (min(r, r_c) for broken pairs), contact/open state |
 //! | C `predict` | automata | predictor pass 1: Δσm_i = (G/R) Σ w Δr / (1 − D Σ w) |
 //! | E `correct` | automata | predictor pass 2: trial σ_p of each pair with pass-1 Δσm; Δσm_i = σm_i(trial) − σm_i^n |
-//! | F `pairs` | pairs | normal law, open/contact, objective rotation of τ and μ, shear, moment, friction, F_p |
-//! | G `gather` | automata | F_i, M_i, σ_i, σm_i (fixed CSR order), work, final kick, boundary velocities at t + Δt |
+//! | F `pairs` | pairs | normal law, open/contact, objective rotation of τ and μ, shear, moment, friction; F_p and its terms added to the sums of F_i, M_i, σ_i |
+//! | G `gather` | automata | F_i, M_i, σ_i from the sums (or the fixed CSR order), σm_i, work, final kick, boundary velocities at t + Δt |
 //! | H `fracture` | pairs | pair-averaged tensor, criterion, Bonded → Contact (effective next step) |
 //!
 //! With the lagged predictor, C–E are replaced by Δσm_i = σm_i^n − σm_i^(n−1). (The letters
@@ -17,9 +17,17 @@
 //! at both of its automata: the same few flops twice, against a parallel region and 16 bytes
 //! per pair less.)
 //!
-//! Determinism: every per-automaton sum runs over the automaton's own pair list in ascending
-//! order (a gather, no atomics), and the floating-point reductions (energies) are summed over
-//! fixed-size chunks in a fixed order, so the results are bit-identical for any thread count.
+//! Determinism: every per-automaton sum adds the automaton's pair terms in ascending pair order
+//! (no atomics), and the floating-point reductions (energies) are summed over fixed-size chunks
+//! in a fixed order, so the results are bit-identical for any thread count. The pair stage adds
+//! each pair's terms to the sums of its two automata as it finishes the pair, in blocks of
+//! consecutive pairs (one per worker; pairs sorted by `first` with `first < second`, as a
+//! sample's are): an automaton whose pairs all lie in one block receives them in ascending
+//! order, as a gather over its pair list would add them; the few automata a block shares with
+//! earlier blocks (its head, about one layer of the brick) are gathered over their pair lists
+//! in stage G. So each pair is visited once instead of three times (stage F and twice in the
+//! gather), with the same bits. Pair lists in another order (grown by the new-contact search)
+//! take the gather for every automaton.
 //! The step allocates nothing: the stage scratch lives in a `StepWorkspace` the simulation
 //! allocates once, apart from the state that observers read.
 //!
@@ -37,7 +45,7 @@ use crate::material::Material;
 use crate::state::{
     Automata, PairState, Pairs, State, add, cross, direction, dot, norm, scale, sub,
 };
-use crate::workspace::StepWorkspace;
+use crate::workspace::{Block, PairSums, StepWorkspace};
 
 /// Pairs per parallel work item.
 const PAIR_CHUNK: usize = 1024;
@@ -192,6 +200,8 @@ pub(crate) fn step(
         automaton_stress: [stress_a, stress_b],
         pair_length,
         next_distance,
+        sums,
+        blocks,
     } = workspace;
     // `dsm` holds the latest pass of the mean-stress increments, `spare` the other buffer
     let (mut dsm, mut spare) = (&mut stress_a[..], &mut stress_b[..]);
@@ -221,9 +231,24 @@ pub(crate) fn step(
         }
     }
     let t3 = Instant::now();
-    pair_update(automata, pairs, dsm, pair_length, next_distance, k);
+    let summed = if blocks.is_empty() {
+        pair_update(automata, pairs, dsm, pair_length, next_distance, k);
+        None
+    } else {
+        pair_update_summed(
+            automata,
+            pairs,
+            dsm,
+            pair_length,
+            next_distance,
+            sums,
+            blocks,
+            k,
+        );
+        Some((&sums[..], &blocks[..]))
+    };
     let t4 = Instant::now();
-    gather_kick(automata, pairs, pair_length, k, bc_end, partials);
+    gather_kick(automata, pairs, pair_length, k, bc_end, partials, summed);
     let t5 = Instant::now();
     // Δσm is spent: its buffer takes the fracture bounds
     let newly_broken = match k.fracture {
@@ -468,7 +493,6 @@ fn pair_update(
         &a.angular_velocity,
         mean_stress_increment,
     );
-    let dt = k.dt;
     (
         state.par_chunks_mut(PAIR_CHUNK),
         distance.par_chunks_mut(PAIR_CHUNK),
@@ -504,70 +528,137 @@ fn pair_update(
                 &mut dr_arm[..len],
             );
             for m in 0..len {
-                let q = m;
-                let (i, j) = (first[q] as usize, second[q] as usize);
-                let rv = sub(x[j], x[i]);
-                // r^(n+1) computed by stage B (no second square root)
-                let r = next_distance[m];
-                let inv_r = 1.0 / r;
-                let n = scale(rv, inv_r);
-                let dr = dr_arm[m];
-                // from here on the slot holds the contact arm q_ij for the gather
-                dr_arm[m] = 0.5 * r;
-                // n^n as the previous step formed it: (x_j − x_i)/r^n of its positions
-                let n_old = direction(xp, i, j, rr[m]);
-                let dphi = cross(n_old, n);
-                rr[m] = r;
-                if st[m] == PairState::Open {
-                    sig[m] = 0.0;
-                    tau[m] = [0.0; 3];
-                    mu[m] = [0.0; 3];
-                    continue;
-                }
-                // normal law (spec step 5); a new contact has no many-body term
-                let (dsm_i, dsm_j) = many_body_increments(p0 + m, sample_pairs, dsm, i, j);
-                let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm_i, dsm_j);
-                let s = sig[m] + dsig;
-                eij[m] += de_ij;
-                eji[m] += de_ji;
-                // a broken pair pulled into tension opens (spec step 6)
-                if st[m] == PairState::Contact && s > 0.0 {
-                    st[m] = PairState::Open;
-                    rc[m] = r;
-                    sig[m] = 0.0;
-                    tau[m] = [0.0; 3];
-                    mu[m] = [0.0; 3];
-                    continue;
-                }
-                sig[m] = s;
-                // contact arms, rescaled so that q_ij + q_ji = r exactly (angular momentum)
-                let (qa, qb) = (1.0 + eij[m], 1.0 + eji[m]);
-                let f = r / (qa + qb);
-                let (q_ij, q_ji) = (qa * f, qb * f);
-                dr_arm[m] = q_ij;
-                // objective rotation of the histories with the pair (spec step 7)
-                let dth_i = scale(w[i], dt);
-                let dth_j = scale(w[j], dt);
-                let spin = 0.5 * dot(add(dth_i, dth_j), n);
-                let psi = add(dphi, scale(n, spin));
-                let rot = Rotation::new(psi);
-                let mut t = rot.apply(tau[m]);
-                t = sub(t, scale(n, dot(t, n)));
-                let mut u = rot.apply(mu[m]);
-                // increments (spec steps 8–9)
-                t = add(
-                    t,
-                    k.shear
-                        .increment(r, inv_r, n_old, n, q_ij, q_ji, dth_i, dth_j),
+                let (i, j) = (first[m] as usize, second[m] as usize);
+                update_pair(
+                    p0 + m,
+                    i,
+                    j,
+                    next_distance[m],
+                    PairSlot {
+                        st: &mut st[m],
+                        rr: &mut rr[m],
+                        sig: &mut sig[m],
+                        eij: &mut eij[m],
+                        eji: &mut eji[m],
+                        tau: &mut tau[m],
+                        mu: &mut mu[m],
+                        rc: &mut rc[m],
+                        dr_arm: &mut dr_arm[m],
+                    },
+                    &PairInputs {
+                        x,
+                        xp,
+                        w,
+                        dsm,
+                        sample_pairs,
+                        k,
+                    },
                 );
-                u = add(u, k.rotation.increment(q_ij, q_ji, dth_i, dth_j));
-                if st[m] == PairState::Contact {
-                    (t, u) = k.contact.cap(s, t, u);
-                }
-                tau[m] = t;
-                mu[m] = u;
             }
         });
+}
+
+/// One pair's mutable state and its step slot, as stage F updates them.
+struct PairSlot<'a> {
+    st: &'a mut PairState,
+    rr: &'a mut f64,
+    sig: &'a mut f64,
+    eij: &'a mut f64,
+    eji: &'a mut f64,
+    tau: &'a mut [f64; 3],
+    mu: &'a mut [f64; 3],
+    rc: &'a mut f64,
+    /// Δr on entry, the contact arm q_ij on return.
+    dr_arm: &'a mut f64,
+}
+
+/// What stage F reads of the automata and the step.
+struct PairInputs<'a> {
+    x: &'a [[f64; 3]],
+    xp: &'a [[f64; 3]],
+    w: &'a [[f64; 3]],
+    dsm: &'a [f64],
+    sample_pairs: usize,
+    k: &'a StepConstants,
+}
+
+/// Stage F for pair `q` of automata `i` → `j` at the new distance `r`: returns the new
+/// direction n^(n+1) = (x_j − x_i)/r, which is [`direction`] of the positions and r.
+#[inline(always)]
+fn update_pair(q: usize, i: usize, j: usize, r: f64, s: PairSlot, a: &PairInputs) -> [f64; 3] {
+    let PairSlot {
+        st,
+        rr,
+        sig,
+        eij,
+        eji,
+        tau,
+        mu,
+        rc,
+        dr_arm,
+    } = s;
+    let (x, xp, w, dsm, k) = (a.x, a.xp, a.w, a.dsm, a.k);
+    let dt = k.dt;
+    let rv = sub(x[j], x[i]);
+    // r^(n+1) computed by stage B (no second square root)
+    let inv_r = 1.0 / r;
+    let n = scale(rv, inv_r);
+    let dr = *dr_arm;
+    // from here on the slot holds the contact arm q_ij for the gather
+    *dr_arm = 0.5 * r;
+    // n^n as the previous step formed it: (x_j − x_i)/r^n of its positions
+    let n_old = direction(xp, i, j, *rr);
+    let dphi = cross(n_old, n);
+    *rr = r;
+    if *st == PairState::Open {
+        *sig = 0.0;
+        *tau = [0.0; 3];
+        *mu = [0.0; 3];
+        return n;
+    }
+    // normal law (spec step 5); a new contact has no many-body term
+    let (dsm_i, dsm_j) = many_body_increments(q, a.sample_pairs, dsm, i, j);
+    let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm_i, dsm_j);
+    let s = *sig + dsig;
+    *eij += de_ij;
+    *eji += de_ji;
+    // a broken pair pulled into tension opens (spec step 6)
+    if *st == PairState::Contact && s > 0.0 {
+        *st = PairState::Open;
+        *rc = r;
+        *sig = 0.0;
+        *tau = [0.0; 3];
+        *mu = [0.0; 3];
+        return n;
+    }
+    *sig = s;
+    // contact arms, rescaled so that q_ij + q_ji = r exactly (angular momentum)
+    let (qa, qb) = (1.0 + *eij, 1.0 + *eji);
+    let f = r / (qa + qb);
+    let (q_ij, q_ji) = (qa * f, qb * f);
+    *dr_arm = q_ij;
+    // objective rotation of the histories with the pair (spec step 7)
+    let dth_i = scale(w[i], dt);
+    let dth_j = scale(w[j], dt);
+    let spin = 0.5 * dot(add(dth_i, dth_j), n);
+    let psi = add(dphi, scale(n, spin));
+    let rot = Rotation::new(psi);
+    let mut t = rot.apply(*tau);
+    t = sub(t, scale(n, dot(t, n)));
+    let mut u = rot.apply(*mu);
+    // increments (spec steps 8–9)
+    t = add(
+        t,
+        k.shear
+            .increment(r, inv_r, n_old, n, q_ij, q_ji, dth_i, dth_j),
+    );
+    u = add(u, k.rotation.increment(q_ij, q_ji, dth_i, dth_j));
+    if *st == PairState::Contact {
+        (t, u) = k.contact.cap(s, t, u);
+    }
+    *tau = t;
+    *mu = u;
+    n
 }
 
 /// Stage G: gathers F_i, M_i and σ_i over each automaton's pairs in ascending order, the work of
@@ -580,6 +671,7 @@ fn gather_kick(
     k: &StepConstants,
     bc: &Prescribed,
     partials: &mut [Partial],
+    summed: Option<(&[PairSums], &[Block])>,
 ) {
     let Automata {
         position,
@@ -620,37 +712,12 @@ fn gather_kick(
             let mut bad = u32::MAX;
             for m in 0..fo.len() {
                 let i = i0 + m;
-                let mut f = [0.0; 3];
-                let mut t = [0.0; 3];
-                let mut s9 = [0.0; 9];
-                for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
-                    let q = q as usize;
-                    // n^(n+1) as the pair stage formed it: (x_j − x_i)/r^(n+1)
-                    let (fi, fj) = (p.first[q] as usize, p.second[q] as usize);
-                    let n = direction(position, fi, fj, p.distance[q]);
-                    let fp = pair_force(p, q, n);
-                    // the contact arm q_ij left by the pair stage; q_ji = r − q_ij
-                    let q_ij = contact_arm[q];
-                    let sm_ = scale(p.moment[q], p.area[q]);
-                    let arm = if p.first[q] as usize == i {
-                        f = add(f, fp);
-                        t = add(t, sm_);
-                        q_ij
-                    } else {
-                        f = sub(f, fp);
-                        t = sub(t, sm_);
-                        p.distance[q] - q_ij
-                    };
-                    // torque of the contact force at the contact point: q n × F (both sides)
-                    t = add(t, scale(cross(n, fp), arm));
-                    // stress: q n ⊗ F (the same outer product for both sides)
-                    for al in 0..3 {
-                        let an = arm * n[al];
-                        for be in 0..3 {
-                            s9[3 * al + be] += an * fp[be];
-                        }
+                let (f, t, s9) = match summed {
+                    Some((sums, blocks)) if !in_head(blocks, i) => {
+                        (sums[i].force, sums[i].torque, sums[i].stress)
                     }
-                }
+                    _ => gather_sums(p, position, contact_arm, i),
+                };
                 let iv = 1.0 / volume[i];
                 let s6 = [
                     s9[0] * iv,
@@ -691,6 +758,277 @@ fn gather_kick(
                 first_non_finite: bad,
             };
         });
+}
+
+/// Whether automaton `i` lies in the head of its block (its sums are gathered by stage G).
+#[inline(always)]
+fn in_head(blocks: &[Block], i: usize) -> bool {
+    let b = blocks.partition_point(|b| b.hi <= i);
+    b < blocks.len() && i < blocks[b].head_end
+}
+
+/// F_i, M_i and the nine products q n ⊗ F of automaton `i`, summed over its pairs in ascending
+/// order from the state the pair stage left (the CSR gather).
+#[inline(always)]
+fn gather_sums(
+    p: &Pairs,
+    position: &[[f64; 3]],
+    contact_arm: &[f64],
+    i: usize,
+) -> ([f64; 3], [f64; 3], [f64; 9]) {
+    let mut f = [0.0; 3];
+    let mut t = [0.0; 3];
+    let mut s9 = [0.0; 9];
+    for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
+        let q = q as usize;
+        // n^(n+1) as the pair stage formed it: (x_j − x_i)/r^(n+1)
+        let (fi, fj) = (p.first[q] as usize, p.second[q] as usize);
+        let n = direction(position, fi, fj, p.distance[q]);
+        let fp = pair_force(p, q, n);
+        // the contact arm q_ij left by the pair stage; q_ji = r − q_ij
+        let q_ij = contact_arm[q];
+        let sm_ = scale(p.moment[q], p.area[q]);
+        let arm = if fi == i {
+            f = add(f, fp);
+            t = add(t, sm_);
+            q_ij
+        } else {
+            f = sub(f, fp);
+            t = sub(t, sm_);
+            p.distance[q] - q_ij
+        };
+        // torque of the contact force at the contact point: q n × F (both sides)
+        t = add(t, scale(cross(n, fp), arm));
+        // stress: q n ⊗ F (the same outer product for both sides)
+        add_outer(&mut s9, arm, n, fp);
+    }
+    (f, t, s9)
+}
+
+/// s9 += (arm n) ⊗ F, row-major.
+#[inline(always)]
+fn add_outer(s9: &mut [f64; 9], arm: f64, n: [f64; 3], fp: [f64; 3]) {
+    for al in 0..3 {
+        let an = arm * n[al];
+        for be in 0..3 {
+            s9[3 * al + be] += an * fp[be];
+        }
+    }
+}
+
+/// The mutable pair arrays and sums of a run of consecutive blocks (stage F with sums).
+struct BlockSlices<'a> {
+    st: &'a mut [PairState],
+    rr: &'a mut [f64],
+    sig: &'a mut [f64],
+    eij: &'a mut [f64],
+    eji: &'a mut [f64],
+    tau: &'a mut [[f64; 3]],
+    mu: &'a mut [[f64; 3]],
+    rc: &'a mut [f64],
+    dr_arm: &'a mut [f64],
+    sums: &'a mut [PairSums],
+}
+
+impl<'a> BlockSlices<'a> {
+    /// Splits before pair `at_pair` and automaton `at_automaton` (relative to the slices).
+    fn split(self, at_pair: usize, at_automaton: usize) -> (BlockSlices<'a>, BlockSlices<'a>) {
+        let (st0, st1) = self.st.split_at_mut(at_pair);
+        let (rr0, rr1) = self.rr.split_at_mut(at_pair);
+        let (sig0, sig1) = self.sig.split_at_mut(at_pair);
+        let (eij0, eij1) = self.eij.split_at_mut(at_pair);
+        let (eji0, eji1) = self.eji.split_at_mut(at_pair);
+        let (tau0, tau1) = self.tau.split_at_mut(at_pair);
+        let (mu0, mu1) = self.mu.split_at_mut(at_pair);
+        let (rc0, rc1) = self.rc.split_at_mut(at_pair);
+        let (arm0, arm1) = self.dr_arm.split_at_mut(at_pair);
+        let (sums0, sums1) = self.sums.split_at_mut(at_automaton);
+        (
+            BlockSlices {
+                st: st0,
+                rr: rr0,
+                sig: sig0,
+                eij: eij0,
+                eji: eji0,
+                tau: tau0,
+                mu: mu0,
+                rc: rc0,
+                dr_arm: arm0,
+                sums: sums0,
+            },
+            BlockSlices {
+                st: st1,
+                rr: rr1,
+                sig: sig1,
+                eij: eij1,
+                eji: eji1,
+                tau: tau1,
+                mu: mu1,
+                rc: rc1,
+                dr_arm: arm1,
+                sums: sums1,
+            },
+        )
+    }
+}
+
+/// What the blocks of stage F read: the pair topology and areas, r^(n+1), and the inputs of
+/// the pair laws.
+struct BlockInputs<'a> {
+    first: &'a [u32],
+    second: &'a [u32],
+    area: &'a [f64],
+    next_distance: &'a [f64],
+    pair: PairInputs<'a>,
+}
+
+/// Stage F with the sums of stage G: each block updates its pairs in ascending order and adds
+/// each pair's force, torque and stress terms to the sums of its two automata as soon as the
+/// pair is done, so stage G reads the sums instead of visiting every pair twice. An automaton's
+/// terms arrive in ascending pair order, as the CSR gather adds them, so the sums are the
+/// gather's bit for bit; the automata of a block's head, which also belong to pairs of earlier
+/// blocks, are left to the CSR gather (see [`Block`]).
+fn pair_update_summed(
+    a: &Automata,
+    p: &mut Pairs,
+    mean_stress_increment: &[f64],
+    increment_then_arm: &mut [f64],
+    next_distance: &[f64],
+    sums: &mut [PairSums],
+    blocks: &[Block],
+    k: &StepConstants,
+) {
+    let Pairs {
+        first,
+        second,
+        state,
+        distance,
+        normal_stress,
+        strain_first,
+        strain_second,
+        shear_stress,
+        moment,
+        area,
+        contact_distance,
+        sample_pairs,
+        ..
+    } = p;
+    let inputs = BlockInputs {
+        first,
+        second,
+        area,
+        next_distance,
+        pair: PairInputs {
+            x: &a.position,
+            xp: &a.reference_position,
+            w: &a.angular_velocity,
+            dsm: mean_stress_increment,
+            sample_pairs: *sample_pairs,
+            k,
+        },
+    };
+    let slices = BlockSlices {
+        st: state,
+        rr: distance,
+        sig: normal_stress,
+        eij: strain_first,
+        eji: strain_second,
+        tau: shear_stress,
+        mu: moment,
+        rc: contact_distance,
+        dr_arm: increment_then_arm,
+        sums,
+    };
+    run_blocks(blocks, slices, 0, 0, &inputs);
+}
+
+/// Runs the blocks `blocks`, whose slices start at pair `p_off` and automaton `a_off`, halving
+/// the run for `rayon::join` (no allocation in the step).
+fn run_blocks(
+    blocks: &[Block],
+    slices: BlockSlices,
+    p_off: usize,
+    a_off: usize,
+    inputs: &BlockInputs,
+) {
+    if let [block] = blocks {
+        sum_block(block, slices, p_off, a_off, inputs);
+        return;
+    }
+    let mid = blocks.len() / 2;
+    let at = blocks[mid];
+    let (left, right) = slices.split(at.pairs.0 - p_off, at.lo - a_off);
+    rayon::join(
+        || run_blocks(&blocks[..mid], left, p_off, a_off, inputs),
+        || run_blocks(&blocks[mid..], right, at.pairs.0, at.lo, inputs),
+    );
+}
+
+/// One block of stage F with sums (see [`pair_update_summed`]).
+fn sum_block(b: &Block, sl: BlockSlices, p_off: usize, a_off: usize, inputs: &BlockInputs) {
+    let BlockSlices {
+        st,
+        rr,
+        sig,
+        eij,
+        eji,
+        tau,
+        mu,
+        rc,
+        dr_arm,
+        sums,
+    } = sl;
+    for s in &mut sums[b.head_end - a_off..b.hi - a_off] {
+        *s = PairSums::default();
+    }
+    for q in b.pairs.0..b.pairs.1 {
+        let m = q - p_off;
+        let (i, j) = (inputs.first[q] as usize, inputs.second[q] as usize);
+        let n = update_pair(
+            q,
+            i,
+            j,
+            inputs.next_distance[q],
+            PairSlot {
+                st: &mut st[m],
+                rr: &mut rr[m],
+                sig: &mut sig[m],
+                eij: &mut eij[m],
+                eji: &mut eji[m],
+                tau: &mut tau[m],
+                mu: &mut mu[m],
+                rc: &mut rc[m],
+                dr_arm: &mut dr_arm[m],
+            },
+            &inputs.pair,
+        );
+        // the terms of the CSR gather, formed from the same values in the same order
+        let sa = inputs.area[q];
+        let (s, t) = (sig[m], tau[m]);
+        let fp = [
+            sa * (s * n[0] + t[0]),
+            sa * (s * n[1] + t[1]),
+            sa * (s * n[2] + t[2]),
+        ];
+        let sm_ = scale(mu[m], sa);
+        let c = cross(n, fp);
+        let q_ij = dr_arm[m];
+        if i >= b.head_end {
+            let acc = &mut sums[i - a_off];
+            acc.force = add(acc.force, fp);
+            acc.torque = add(acc.torque, sm_);
+            acc.torque = add(acc.torque, scale(c, q_ij));
+            add_outer(&mut acc.stress, q_ij, n, fp);
+        }
+        if j >= b.head_end && j < b.hi {
+            let q_ji = rr[m] - q_ij;
+            let acc = &mut sums[j - a_off];
+            acc.force = sub(acc.force, fp);
+            acc.torque = sub(acc.torque, sm_);
+            acc.torque = add(acc.torque, scale(c, q_ji));
+            add_outer(&mut acc.stress, q_ji, n, fp);
+        }
+    }
 }
 
 /// Stage H: breaks the bonded pairs whose pair-averaged tensor exceeds min(σc_i, σc_j).
@@ -846,6 +1184,7 @@ pub(crate) fn refresh_forces(
         &at_rest,
         &Prescribed::default(),
         partials,
+        None,
     );
     automata
         .mean_stress_prev

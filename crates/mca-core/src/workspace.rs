@@ -14,6 +14,8 @@
 //! Owns: the layout of the stage scratch and which stage uses which slot. Knows nothing about
 //! the laws.
 
+use crate::state::State;
+
 /// The stage scratch of one step, sized to one state.
 #[derive(Debug, Clone)]
 pub(crate) struct StepWorkspace {
@@ -32,18 +34,104 @@ pub(crate) struct StepWorkspace {
     /// The distance r^(n+1) per pair (m), from stage B to stage F (so the pair stage takes no
     /// second square root).
     pub next_distance: Vec<f64>,
+    /// Per automaton, stage F to stage G: the force, torque and stress sums of its pairs, added
+    /// by the pair stage in ascending pair order as it finishes each pair (empty when `blocks`
+    /// is).
+    pub sums: Vec<PairSums>,
+    /// The blocks of stage F's pair-ordered sums; empty when the pairs are not sorted by
+    /// `first` with `first < second` (pairs added by the new-contact search, hand-made pair
+    /// lists): then stage G gathers every automaton's sums itself.
+    pub blocks: Vec<Block>,
+}
+
+/// The sums stage F adds for one automaton: F_i, M_i and the nine products q n ⊗ F of σ_i.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct PairSums {
+    pub force: [f64; 3],
+    pub torque: [f64; 3],
+    pub stress: [f64; 9],
+}
+
+/// A block of automata `lo..hi` and the pairs `pairs.0..pairs.1` whose `first` lies in it. The
+/// automata `lo..head_end` also belong to pairs of earlier blocks (as `second`): their sums are
+/// gathered by stage G, in pair order, and the block's pair stage leaves them alone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Block {
+    pub lo: usize,
+    pub hi: usize,
+    pub head_end: usize,
+    pub pairs: (usize, usize),
+}
+
+/// Splits the automata into about `n_blocks` blocks of equal pair counts, or none when the
+/// pair list is not sorted by `first` with `first < second` (the order the pair-ordered sums
+/// need: every automaton then receives its pairs' terms in ascending pair order from one
+/// block, or lies in a block's head).
+pub(crate) fn plan_blocks(
+    first: &[u32],
+    second: &[u32],
+    n_automata: usize,
+    n_blocks: usize,
+) -> Vec<Block> {
+    let sorted =
+        first.windows(2).all(|w| w[0] <= w[1]) && first.iter().zip(second).all(|(a, b)| a < b);
+    if !sorted || n_automata == 0 {
+        return Vec::new();
+    }
+    let n_pairs = first.len();
+    let n_blocks = n_blocks.max(1);
+    let mut starts = vec![0usize];
+    for b in 1..n_blocks {
+        let lo = first
+            .get(b * n_pairs / n_blocks)
+            .map_or(n_automata, |&a| a as usize);
+        if lo > *starts.last().unwrap() && lo < n_automata {
+            starts.push(lo);
+        }
+    }
+    let mut blocks = Vec::with_capacity(starts.len());
+    let mut reach = 0usize; // 1 + the largest `second` of the pairs before the block
+    let mut q = 0usize;
+    for (b, &lo) in starts.iter().enumerate() {
+        let hi = starts.get(b + 1).copied().unwrap_or(n_automata);
+        let p_lo = q;
+        while q < n_pairs && (first[q] as usize) < hi {
+            q += 1;
+        }
+        blocks.push(Block {
+            lo,
+            hi,
+            head_end: reach.clamp(lo, hi),
+            pairs: (p_lo, q),
+        });
+        reach = second[p_lo..q]
+            .iter()
+            .map(|&j| j as usize + 1)
+            .fold(reach, usize::max);
+    }
+    blocks
 }
 
 impl StepWorkspace {
-    pub fn new(n_automata: usize, n_pairs: usize) -> StepWorkspace {
+    /// The workspace of `state`'s arrays, its pair-ordered sums planned for `threads` workers.
+    pub fn new(state: &State, threads: usize) -> StepWorkspace {
+        let (n_automata, n_pairs) = (state.n_automata(), state.n_pairs());
+        let blocks = plan_blocks(&state.pairs.first, &state.pairs.second, n_automata, threads);
         StepWorkspace {
             automaton_stress: [vec![0.0; n_automata], vec![0.0; n_automata]],
             pair_length: vec![0.0; n_pairs],
             next_distance: vec![0.0; n_pairs],
+            sums: if blocks.is_empty() {
+                Vec::new()
+            } else {
+                vec![PairSums::default(); n_automata]
+            },
+            blocks,
         }
     }
 
-    /// Memory held by the workspace, in bytes (capacities of every array).
+    /// Memory held by the workspace, in bytes (capacities of every array but the block plan,
+    /// whose few entries per worker would make the figure depend on the thread count).
     pub fn memory_bytes(&self) -> usize {
         self.automaton_stress
             .iter()
@@ -51,6 +139,77 @@ impl StepWorkspace {
             .sum::<usize>()
             + self.pair_length.capacity() * 8
             + self.next_distance.capacity() * 8
+            + self.sums.capacity() * std::mem::size_of::<PairSums>()
             + std::mem::size_of_val(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::plan_blocks;
+
+    /// Random pair lists sorted by `first` with `first < second`: the shape of a sample's pairs.
+    fn sorted_pairs() -> impl Strategy<Value = (usize, Vec<(u32, u32)>)> {
+        (2usize..200).prop_flat_map(|n| {
+            let pair = (0..n as u32 - 1).prop_flat_map(move |a| (Just(a), a + 1..n as u32));
+            (Just(n), prop::collection::vec(pair, 0..600)).prop_map(|(n, mut v)| {
+                v.sort_unstable();
+                v.dedup();
+                (n, v)
+            })
+        })
+    }
+
+    proptest! {
+        /// The blocks tile the automata and the pairs in order, each pair lies in the block of
+        /// its `first`, and every automaton outside the heads belongs to pairs of its own block
+        /// only (so the pair-ordered sums see all of its pairs, in ascending order).
+        #[test]
+        fn blocks_tile_and_heads_cover_the_shared_automata(
+            (n, pairs) in sorted_pairs(),
+            n_blocks in 1usize..9,
+        ) {
+            let first: Vec<u32> = pairs.iter().map(|p| p.0).collect();
+            let second: Vec<u32> = pairs.iter().map(|p| p.1).collect();
+            let blocks = plan_blocks(&first, &second, n, n_blocks);
+            prop_assert!(!blocks.is_empty() && blocks.len() <= n_blocks);
+            prop_assert_eq!(blocks[0].lo, 0);
+            prop_assert_eq!(blocks[0].head_end, 0);
+            prop_assert_eq!(blocks[0].pairs.0, 0);
+            prop_assert_eq!(blocks.last().unwrap().hi, n);
+            prop_assert_eq!(blocks.last().unwrap().pairs.1, pairs.len());
+            for w in blocks.windows(2) {
+                prop_assert_eq!(w[0].hi, w[1].lo);
+                prop_assert_eq!(w[0].pairs.1, w[1].pairs.0);
+            }
+            for (b, block) in blocks.iter().enumerate() {
+                prop_assert!(block.lo < block.hi);
+                prop_assert!((block.lo..=block.hi).contains(&block.head_end));
+                for q in block.pairs.0..block.pairs.1 {
+                    prop_assert!((block.lo..block.hi).contains(&(first[q] as usize)));
+                }
+                for q in 0..pairs.len() {
+                    for a in [first[q] as usize, second[q] as usize] {
+                        let owned = (block.head_end..block.hi).contains(&a);
+                        let own_pair = (block.pairs.0..block.pairs.1).contains(&q);
+                        prop_assert!(
+                            !owned || own_pair,
+                            "automaton {} of block {} outside its head has pair {} of another block",
+                            a, b, q
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// Pairs not sorted by `first`, or with `first ≥ second`, get no blocks (the CSR gather).
+    #[test]
+    fn unsorted_pairs_get_no_blocks() {
+        assert!(plan_blocks(&[1, 0], &[2, 1], 3, 2).is_empty());
+        assert!(plan_blocks(&[1], &[0], 2, 1).is_empty());
+        assert!(!plan_blocks(&[0, 1], &[1, 2], 3, 2).is_empty());
     }
 }
