@@ -273,6 +273,9 @@ pub struct Simulation {
     /// The stage scratch, kept out of `state` because its contents mean different things at
     /// different stages of a step and nothing outside the step should read them.
     workspace: StepWorkspace,
+    /// Blocks of the pair stage's pair-ordered sums: one per worker; 0 gathers every
+    /// automaton's sums over its pair list (the reference path the tests compare with).
+    pair_blocks: usize,
     material: Material,
     params: EngineParams,
     constants: StepConstants,
@@ -339,7 +342,8 @@ impl Simulation {
             ..constants
         };
         let chunks = state.n_automata().div_ceil(AUTOMATON_CHUNK);
-        let workspace = StepWorkspace::new(&state, pool.current_num_threads());
+        let pair_blocks = pool.current_num_threads();
+        let workspace = StepWorkspace::new(&state, pair_blocks);
         Ok(Simulation {
             state,
             workspace,
@@ -355,6 +359,7 @@ impl Simulation {
             steps: 0,
             broken: 0,
             contact_search,
+            pair_blocks,
         })
     }
 
@@ -427,13 +432,14 @@ impl Simulation {
             pool,
             contact_search,
             workspace,
+            pair_blocks,
             ..
         } = self;
         let Some(search) = contact_search.as_mut() else {
             return;
         };
         if search.due(state) && pool.install(|| search.run(state)) > 0 {
-            *workspace = StepWorkspace::new(state, pool.current_num_threads());
+            *workspace = StepWorkspace::new(state, *pair_blocks);
         }
     }
 
@@ -530,7 +536,7 @@ impl Simulation {
             state.pairs.offsets = op.offsets.clone();
             state.pairs.site_pairs = op.site_pairs.clone();
         }
-        self.workspace = StepWorkspace::new(&state, self.pool.current_num_threads());
+        self.workspace = StepWorkspace::new(&state, self.pair_blocks);
         self.state = state;
         self.contact_search = snapshot.contact_search;
         self.energy = snapshot.energy;
@@ -737,8 +743,9 @@ mod tests {
     }
 
     /// The pair stage's pair-ordered sums give the CSR gather's forces, torques, stresses and
-    /// trajectories bit for bit, through fracture: the same run with the blocks planned and
-    /// with them removed (the gather of every automaton over its pair list).
+    /// trajectories bit for bit, through fracture and with new contacts appended to the pair
+    /// list: the same run with the blocks planned and without them (the gather of every
+    /// automaton over its pair list).
     #[test]
     fn pair_ordered_sums_equal_the_csr_gather() {
         let sample = Sample::build(
@@ -755,18 +762,19 @@ mod tests {
             },
         )
         .unwrap();
-        let run = |threads: usize, blocks: bool| {
-            let params = EngineParams {
+        let run = |threads: usize, blocks: bool, new_contacts: bool| {
+            let mut params = EngineParams {
                 numerics: Numerics {
                     threads,
                     ..Numerics::default()
                 },
                 ..EngineParams::default()
             };
+            params.model.new_contacts = new_contacts;
             let mut sim = Simulation::new(&sample, &Material::zro2(2e8), &params).unwrap();
             if !blocks {
-                sim.workspace.blocks.clear();
-                sim.workspace.sums.clear();
+                sim.pair_blocks = 0;
+                sim.workspace = StepWorkspace::new(&sim.state, 0);
             }
             let bc = crate::boundary::UniaxialCompression {
                 velocity_m_s: 20.0,
@@ -779,33 +787,40 @@ mod tests {
             }
             sim
         };
-        let reference = run(1, false);
-        assert!(reference.broken_pairs() > 0, "the run must break pairs");
-        for (threads, blocks) in [(1, true), (2, true), (3, true)] {
-            let sim = run(threads, blocks);
-            assert!(!sim.workspace.blocks.is_empty());
-            let (a, b) = (&sim.state().automata, &reference.state().automata);
-            let same = |x: &[[f64; 3]], y: &[[f64; 3]]| {
-                x.iter()
-                    .flatten()
-                    .zip(y.iter().flatten())
-                    .all(|(u, v)| u.to_bits() == v.to_bits())
-            };
-            assert!(
-                same(&a.position, &b.position),
-                "positions, {threads} threads"
-            );
-            assert!(same(&a.force, &b.force), "forces, {threads} threads");
-            assert!(same(&a.torque, &b.torque), "torques, {threads} threads");
-            assert!(
-                a.stress
-                    .iter()
-                    .flatten()
-                    .zip(b.stress.iter().flatten())
-                    .all(|(u, v)| u.to_bits() == v.to_bits()),
-                "stresses, {threads} threads"
-            );
-            assert_eq!(sim.broken_pairs(), reference.broken_pairs());
+        for new_contacts in [false, true] {
+            let reference = run(1, false, new_contacts);
+            assert!(reference.workspace.blocks.is_empty());
+            assert!(reference.broken_pairs() > 0, "the run must break pairs");
+            if new_contacts {
+                let added = reference.contact_searches().unwrap().1;
+                assert!(added > 0, "the run must add contacts");
+            }
+            for threads in [1, 2, 3] {
+                let sim = run(threads, true, new_contacts);
+                assert!(!sim.workspace.blocks.is_empty());
+                let (a, b) = (&sim.state().automata, &reference.state().automata);
+                let same = |x: &[[f64; 3]], y: &[[f64; 3]]| {
+                    x.iter()
+                        .flatten()
+                        .zip(y.iter().flatten())
+                        .all(|(u, v)| u.to_bits() == v.to_bits())
+                };
+                assert!(
+                    same(&a.position, &b.position),
+                    "positions, {threads} threads"
+                );
+                assert!(same(&a.force, &b.force), "forces, {threads} threads");
+                assert!(same(&a.torque, &b.torque), "torques, {threads} threads");
+                assert!(
+                    a.stress
+                        .iter()
+                        .flatten()
+                        .zip(b.stress.iter().flatten())
+                        .all(|(u, v)| u.to_bits() == v.to_bits()),
+                    "stresses, {threads} threads"
+                );
+                assert_eq!(sim.broken_pairs(), reference.broken_pairs());
+            }
         }
     }
 }

@@ -816,8 +816,8 @@ fn add_outer(s9: &mut [f64; 9], arm: f64, n: [f64; 3], fp: [f64; 3]) {
     }
 }
 
-/// The mutable pair arrays and sums of a run of consecutive blocks (stage F with sums).
-struct BlockSlices<'a> {
+/// The mutable pair arrays of a run of consecutive pairs (stage F with sums).
+struct PairSlices<'a> {
     st: &'a mut [PairState],
     rr: &'a mut [f64],
     sig: &'a mut [f64],
@@ -827,24 +827,22 @@ struct BlockSlices<'a> {
     mu: &'a mut [[f64; 3]],
     rc: &'a mut [f64],
     dr_arm: &'a mut [f64],
-    sums: &'a mut [PairSums],
 }
 
-impl<'a> BlockSlices<'a> {
-    /// Splits before pair `at_pair` and automaton `at_automaton` (relative to the slices).
-    fn split(self, at_pair: usize, at_automaton: usize) -> (BlockSlices<'a>, BlockSlices<'a>) {
-        let (st0, st1) = self.st.split_at_mut(at_pair);
-        let (rr0, rr1) = self.rr.split_at_mut(at_pair);
-        let (sig0, sig1) = self.sig.split_at_mut(at_pair);
-        let (eij0, eij1) = self.eij.split_at_mut(at_pair);
-        let (eji0, eji1) = self.eji.split_at_mut(at_pair);
-        let (tau0, tau1) = self.tau.split_at_mut(at_pair);
-        let (mu0, mu1) = self.mu.split_at_mut(at_pair);
-        let (rc0, rc1) = self.rc.split_at_mut(at_pair);
-        let (arm0, arm1) = self.dr_arm.split_at_mut(at_pair);
-        let (sums0, sums1) = self.sums.split_at_mut(at_automaton);
+impl<'a> PairSlices<'a> {
+    /// Splits before pair `at` (relative to the slices).
+    fn split(self, at: usize) -> (PairSlices<'a>, PairSlices<'a>) {
+        let (st0, st1) = self.st.split_at_mut(at);
+        let (rr0, rr1) = self.rr.split_at_mut(at);
+        let (sig0, sig1) = self.sig.split_at_mut(at);
+        let (eij0, eij1) = self.eij.split_at_mut(at);
+        let (eji0, eji1) = self.eji.split_at_mut(at);
+        let (tau0, tau1) = self.tau.split_at_mut(at);
+        let (mu0, mu1) = self.mu.split_at_mut(at);
+        let (rc0, rc1) = self.rc.split_at_mut(at);
+        let (arm0, arm1) = self.dr_arm.split_at_mut(at);
         (
-            BlockSlices {
+            PairSlices {
                 st: st0,
                 rr: rr0,
                 sig: sig0,
@@ -854,9 +852,8 @@ impl<'a> BlockSlices<'a> {
                 mu: mu0,
                 rc: rc0,
                 dr_arm: arm0,
-                sums: sums0,
             },
-            BlockSlices {
+            PairSlices {
                 st: st1,
                 rr: rr1,
                 sig: sig1,
@@ -866,7 +863,6 @@ impl<'a> BlockSlices<'a> {
                 mu: mu1,
                 rc: rc1,
                 dr_arm: arm1,
-                sums: sums1,
             },
         )
     }
@@ -887,7 +883,10 @@ struct BlockInputs<'a> {
 /// pair is done, so stage G reads the sums instead of visiting every pair twice. An automaton's
 /// terms arrive in ascending pair order, as the CSR gather adds them, so the sums are the
 /// gather's bit for bit; the automata of a block's head, which also belong to pairs of earlier
-/// blocks, are left to the CSR gather (see [`Block`]).
+/// blocks, are left to the CSR gather (see [`Block`]). The pairs the new-contact search
+/// appended come after every block: their ids exceed every sample pair's, so adding them last
+/// keeps each sum in ascending order.
+#[allow(clippy::too_many_arguments)]
 fn pair_update_summed(
     a: &Automata,
     p: &mut Pairs,
@@ -913,6 +912,7 @@ fn pair_update_summed(
         sample_pairs,
         ..
     } = p;
+    let sample_pairs = *sample_pairs;
     let inputs = BlockInputs {
         first,
         second,
@@ -923,11 +923,11 @@ fn pair_update_summed(
             xp: &a.reference_position,
             w: &a.angular_velocity,
             dsm: mean_stress_increment,
-            sample_pairs: *sample_pairs,
+            sample_pairs,
             k,
         },
     };
-    let slices = BlockSlices {
+    let all = PairSlices {
         st: state,
         rr: distance,
         sig: normal_stress,
@@ -937,36 +937,65 @@ fn pair_update_summed(
         mu: moment,
         rc: contact_distance,
         dr_arm: increment_then_arm,
-        sums,
     };
-    run_blocks(blocks, slices, 0, 0, &inputs);
+    let (sample, appended) = all.split(sample_pairs);
+    run_blocks(blocks, sample, &mut *sums, 0, 0, &inputs);
+    let n_appended = appended.st.len();
+    if n_appended > 0 {
+        add_pairs(
+            (sample_pairs, sample_pairs + n_appended),
+            appended,
+            sums,
+            sample_pairs,
+            0,
+            &inputs,
+            |i| !in_head(blocks, i),
+        );
+    }
 }
 
 /// Runs the blocks `blocks`, whose slices start at pair `p_off` and automaton `a_off`, halving
 /// the run for `rayon::join` (no allocation in the step).
 fn run_blocks(
     blocks: &[Block],
-    slices: BlockSlices,
+    pairs: PairSlices,
+    sums: &mut [PairSums],
     p_off: usize,
     a_off: usize,
     inputs: &BlockInputs,
 ) {
-    if let [block] = blocks {
-        sum_block(block, slices, p_off, a_off, inputs);
+    if let [b] = blocks {
+        for s in &mut sums[b.head_end - a_off..b.hi - a_off] {
+            *s = PairSums::default();
+        }
+        add_pairs(b.pairs, pairs, sums, p_off, a_off, inputs, |i| {
+            (b.head_end..b.hi).contains(&i)
+        });
         return;
     }
     let mid = blocks.len() / 2;
     let at = blocks[mid];
-    let (left, right) = slices.split(at.pairs.0 - p_off, at.lo - a_off);
+    let (left, right) = pairs.split(at.pairs.0 - p_off);
+    let (sums_left, sums_right) = sums.split_at_mut(at.lo - a_off);
     rayon::join(
-        || run_blocks(&blocks[..mid], left, p_off, a_off, inputs),
-        || run_blocks(&blocks[mid..], right, at.pairs.0, at.lo, inputs),
+        || run_blocks(&blocks[..mid], left, sums_left, p_off, a_off, inputs),
+        || run_blocks(&blocks[mid..], right, sums_right, at.pairs.0, at.lo, inputs),
     );
 }
 
-/// One block of stage F with sums (see [`pair_update_summed`]).
-fn sum_block(b: &Block, sl: BlockSlices, p_off: usize, a_off: usize, inputs: &BlockInputs) {
-    let BlockSlices {
+/// Updates the pairs `range.0..range.1` (slices starting at pair `p_off`) in ascending order and
+/// adds each pair's terms to the sums (starting at automaton `a_off`) of those of its automata
+/// that `owns` (see [`pair_update_summed`]).
+fn add_pairs(
+    range: (usize, usize),
+    sl: PairSlices,
+    sums: &mut [PairSums],
+    p_off: usize,
+    a_off: usize,
+    inputs: &BlockInputs,
+    owns: impl Fn(usize) -> bool,
+) {
+    let PairSlices {
         st,
         rr,
         sig,
@@ -976,12 +1005,8 @@ fn sum_block(b: &Block, sl: BlockSlices, p_off: usize, a_off: usize, inputs: &Bl
         mu,
         rc,
         dr_arm,
-        sums,
     } = sl;
-    for s in &mut sums[b.head_end - a_off..b.hi - a_off] {
-        *s = PairSums::default();
-    }
-    for q in b.pairs.0..b.pairs.1 {
+    for q in range.0..range.1 {
         let m = q - p_off;
         let (i, j) = (inputs.first[q] as usize, inputs.second[q] as usize);
         let n = update_pair(
@@ -1013,14 +1038,14 @@ fn sum_block(b: &Block, sl: BlockSlices, p_off: usize, a_off: usize, inputs: &Bl
         let sm_ = scale(mu[m], sa);
         let c = cross(n, fp);
         let q_ij = dr_arm[m];
-        if i >= b.head_end {
+        if owns(i) {
             let acc = &mut sums[i - a_off];
             acc.force = add(acc.force, fp);
             acc.torque = add(acc.torque, sm_);
             acc.torque = add(acc.torque, scale(c, q_ij));
             add_outer(&mut acc.stress, q_ij, n, fp);
         }
-        if j >= b.head_end && j < b.hi {
+        if owns(j) {
             let q_ji = rr[m] - q_ij;
             let acc = &mut sums[j - a_off];
             acc.force = sub(acc.force, fp);

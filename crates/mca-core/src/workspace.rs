@@ -38,9 +38,10 @@ pub(crate) struct StepWorkspace {
     /// by the pair stage in ascending pair order as it finishes each pair (empty when `blocks`
     /// is).
     pub sums: Vec<PairSums>,
-    /// The blocks of stage F's pair-ordered sums; empty when the pairs are not sorted by
-    /// `first` with `first < second` (pairs added by the new-contact search, hand-made pair
-    /// lists): then stage G gathers every automaton's sums itself.
+    /// The blocks of stage F's pair-ordered sums over the sample's pairs; empty when those are
+    /// not sorted by `first` with `first < second` (hand-made pair lists): then stage G gathers
+    /// every automaton's sums itself. Pairs the new-contact search appended (after the sample's,
+    /// in any order) are added after every block, in ascending order.
     pub blocks: Vec<Block>,
 }
 
@@ -63,8 +64,8 @@ pub(crate) struct Block {
     pub pairs: (usize, usize),
 }
 
-/// Splits the automata into about `n_blocks` blocks of equal pair counts, or none when the
-/// pair list is not sorted by `first` with `first < second` (the order the pair-ordered sums
+/// Splits the automata into at most `n_blocks` blocks of about equal pair counts, or none when
+/// `n_blocks` is 0 or the pair list is not sorted by `first` with `first < second` (the order the pair-ordered sums
 /// need: every automaton then receives its pairs' terms in ascending pair order from one
 /// block, or lies in a block's head).
 pub(crate) fn plan_blocks(
@@ -75,11 +76,10 @@ pub(crate) fn plan_blocks(
 ) -> Vec<Block> {
     let sorted =
         first.windows(2).all(|w| w[0] <= w[1]) && first.iter().zip(second).all(|(a, b)| a < b);
-    if !sorted || n_automata == 0 {
+    if !sorted || n_automata == 0 || n_blocks == 0 {
         return Vec::new();
     }
     let n_pairs = first.len();
-    let n_blocks = n_blocks.max(1);
     let mut starts = vec![0usize];
     for b in 1..n_blocks {
         let lo = first
@@ -116,7 +116,13 @@ impl StepWorkspace {
     /// The workspace of `state`'s arrays, its pair-ordered sums planned for `threads` workers.
     pub fn new(state: &State, threads: usize) -> StepWorkspace {
         let (n_automata, n_pairs) = (state.n_automata(), state.n_pairs());
-        let blocks = plan_blocks(&state.pairs.first, &state.pairs.second, n_automata, threads);
+        let sample_pairs = state.pairs.sample_pairs;
+        let blocks = plan_blocks(
+            &state.pairs.first[..sample_pairs],
+            &state.pairs.second[..sample_pairs],
+            n_automata,
+            threads,
+        );
         StepWorkspace {
             automaton_stress: [vec![0.0; n_automata], vec![0.0; n_automata]],
             pair_length: vec![0.0; n_pairs],
@@ -205,11 +211,13 @@ mod tests {
         }
     }
 
-    /// Pairs not sorted by `first`, or with `first ≥ second`, get no blocks (the CSR gather).
+    /// Pairs not sorted by `first`, or with `first ≥ second`, get no blocks (the CSR gather), nor
+    /// does a plan for 0 blocks.
     #[test]
     fn unsorted_pairs_get_no_blocks() {
         assert!(plan_blocks(&[1, 0], &[2, 1], 3, 2).is_empty());
         assert!(plan_blocks(&[1], &[0], 2, 1).is_empty());
         assert!(!plan_blocks(&[0, 1], &[1, 2], 3, 2).is_empty());
+        assert!(plan_blocks(&[0, 1], &[1, 2], 3, 0).is_empty());
     }
 }
