@@ -391,7 +391,9 @@ choices have their own generated reports:
   C = 0.4 and 0.5, without and with the neighbour search that forms those contacts
   (`engine.new_contacts`; `cargo xtask brittle-study --preset contacts`), and
   [brittle-new-contacts-low.md](brittle-new-contacts-low.md): the same below 40 %, at 20 and
-  30 µm, C = 0.1 and 0.3 (`--preset contacts-low`).
+  30 µm, C = 0.1 and 0.3 (`--preset contacts-low`), and
+  [brittle-new-contacts-high.md](brittle-new-contacts-high.md): above 40 % at 40 µm from rest,
+  two more seeds, μ_f = 0 and 0.3, to 8 % strain (`--preset contacts-high`).
 - [static-start.md](static-start.md): the elastic start of fracture runs against runs from
   rest: strength, strain at the peak, steps saved (`cargo xtask static-start-check`).
 
