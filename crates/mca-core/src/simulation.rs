@@ -680,6 +680,15 @@ mod tests {
 
     use super::*;
 
+    /// The number of components whose bits differ (a count, not a dump of every value).
+    fn differing<const N: usize>(x: &[[f64; N]], y: &[[f64; N]]) -> usize {
+        x.iter()
+            .flatten()
+            .zip(y.iter().flatten())
+            .filter(|(u, v)| u.to_bits() != v.to_bits())
+            .count()
+    }
+
     /// `refresh_forces` recomputes, from the histories a step leaves, the forces, torques and
     /// stresses that step's gather wrote, bit for bit: the elastic start relies on it to seed a
     /// run with the state a step would have produced (the contact arms must be formed as the
@@ -729,14 +738,6 @@ mod tests {
         let (force, torque, stress) = (a.force.clone(), a.torque.clone(), a.stress.clone());
         sim.refresh_forces();
         let a = &sim.state().automata;
-        // the number of components whose bits differ (a count, not a dump of every value)
-        fn differing<const N: usize>(x: &[[f64; N]], y: &[[f64; N]]) -> usize {
-            x.iter()
-                .flatten()
-                .zip(y.iter().flatten())
-                .filter(|(u, v)| u.to_bits() != v.to_bits())
-                .count()
-        }
         assert_eq!(differing(&a.force, &force), 0, "force components differ");
         assert_eq!(differing(&a.torque, &torque), 0, "torque components differ");
         assert_eq!(differing(&a.stress, &stress), 0, "stress components differ");
@@ -799,26 +800,11 @@ mod tests {
                 let sim = run(threads, true, new_contacts);
                 assert!(!sim.workspace.blocks.is_empty());
                 let (a, b) = (&sim.state().automata, &reference.state().automata);
-                let same = |x: &[[f64; 3]], y: &[[f64; 3]]| {
-                    x.iter()
-                        .flatten()
-                        .zip(y.iter().flatten())
-                        .all(|(u, v)| u.to_bits() == v.to_bits())
-                };
-                assert!(
-                    same(&a.position, &b.position),
-                    "positions, {threads} threads"
-                );
-                assert!(same(&a.force, &b.force), "forces, {threads} threads");
-                assert!(same(&a.torque, &b.torque), "torques, {threads} threads");
-                assert!(
-                    a.stress
-                        .iter()
-                        .flatten()
-                        .zip(b.stress.iter().flatten())
-                        .all(|(u, v)| u.to_bits() == v.to_bits()),
-                    "stresses, {threads} threads"
-                );
+                let at = format!("{threads} threads, new contacts {new_contacts}");
+                assert_eq!(differing(&a.position, &b.position), 0, "positions, {at}");
+                assert_eq!(differing(&a.force, &b.force), 0, "forces, {at}");
+                assert_eq!(differing(&a.torque, &b.torque), 0, "torques, {at}");
+                assert_eq!(differing(&a.stress, &b.stress), 0, "stresses, {at}");
                 assert_eq!(sim.broken_pairs(), reference.broken_pairs());
             }
         }

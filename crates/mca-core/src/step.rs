@@ -472,6 +472,49 @@ fn pair_update(
     next_distance: &[f64],
     k: &StepConstants,
 ) {
+    let (inputs, all) = pair_stage_views(
+        a,
+        p,
+        mean_stress_increment,
+        increment_then_arm,
+        next_distance,
+        k,
+    );
+    for_chunks(all, 0, &|p_off, chunk: PairSlices| {
+        let range = (p_off, p_off + chunk.st.len());
+        update_pairs(range, chunk, p_off, &inputs, |_| {});
+    });
+}
+
+/// Runs `f` on chunks of `PAIR_CHUNK` consecutive pairs of `slices` (starting at pair `p_off`),
+/// halving the run for `rayon::join`.
+fn for_chunks<F>(slices: PairSlices, p_off: usize, f: &F)
+where
+    F: Fn(usize, PairSlices) + Sync,
+{
+    let n = slices.st.len();
+    if n <= PAIR_CHUNK {
+        f(p_off, slices);
+        return;
+    }
+    let mid = (n / PAIR_CHUNK).div_ceil(2) * PAIR_CHUNK;
+    let (left, right) = slices.split(mid);
+    rayon::join(
+        || for_chunks(left, p_off, f),
+        || for_chunks(right, p_off + mid, f),
+    );
+}
+
+/// What stage F reads and writes of the pairs, split into the inputs it shares between workers
+/// and the arrays it updates.
+fn pair_stage_views<'a>(
+    a: &'a Automata,
+    p: &'a mut Pairs,
+    mean_stress_increment: &'a [f64],
+    increment_then_arm: &'a mut [f64],
+    next_distance: &'a [f64],
+    k: &'a StepConstants,
+) -> (BlockInputs<'a>, PairSlices<'a>) {
     let Pairs {
         first,
         second,
@@ -482,80 +525,107 @@ fn pair_update(
         strain_second,
         shear_stress,
         moment,
+        area,
         contact_distance,
         sample_pairs,
         ..
     } = p;
-    let (first, second, sample_pairs) = (&*first, &*second, *sample_pairs);
-    let (x, xp, w, dsm) = (
-        &a.position,
-        &a.reference_position,
-        &a.angular_velocity,
-        mean_stress_increment,
-    );
-    (
-        state.par_chunks_mut(PAIR_CHUNK),
-        distance.par_chunks_mut(PAIR_CHUNK),
-        normal_stress.par_chunks_mut(PAIR_CHUNK),
-        strain_first.par_chunks_mut(PAIR_CHUNK),
-        strain_second.par_chunks_mut(PAIR_CHUNK),
-        shear_stress.par_chunks_mut(PAIR_CHUNK),
-        moment.par_chunks_mut(PAIR_CHUNK),
-        contact_distance.par_chunks_mut(PAIR_CHUNK),
-        increment_then_arm.par_chunks_mut(PAIR_CHUNK),
-    )
-        .into_par_iter()
-        .enumerate()
-        .for_each(|(c, (st, rr, sig, eij, eji, tau, mu, rc, dr_arm))| {
-            let p0 = c * PAIR_CHUNK;
-            let len = st.len();
-            // equal lengths let the compiler drop the per-element bounds checks
-            let (first, second, next_distance) = (
-                &first[p0..p0 + len],
-                &second[p0..p0 + len],
-                &next_distance[p0..p0 + len],
-            );
-            let (rr, sig, eij, eji) = (
-                &mut rr[..len],
-                &mut sig[..len],
-                &mut eij[..len],
-                &mut eji[..len],
-            );
-            let (tau, mu, rc, dr_arm) = (
-                &mut tau[..len],
-                &mut mu[..len],
-                &mut rc[..len],
-                &mut dr_arm[..len],
-            );
-            for m in 0..len {
-                let (i, j) = (first[m] as usize, second[m] as usize);
-                update_pair(
-                    p0 + m,
-                    i,
-                    j,
-                    next_distance[m],
-                    PairSlot {
-                        st: &mut st[m],
-                        rr: &mut rr[m],
-                        sig: &mut sig[m],
-                        eij: &mut eij[m],
-                        eji: &mut eji[m],
-                        tau: &mut tau[m],
-                        mu: &mut mu[m],
-                        rc: &mut rc[m],
-                        dr_arm: &mut dr_arm[m],
-                    },
-                    &PairInputs {
-                        x,
-                        xp,
-                        w,
-                        dsm,
-                        sample_pairs,
-                        k,
-                    },
-                );
-            }
+    let inputs = BlockInputs {
+        first,
+        second,
+        area,
+        next_distance,
+        pair: PairInputs {
+            x: &a.position,
+            xp: &a.reference_position,
+            w: &a.angular_velocity,
+            dsm: mean_stress_increment,
+            sample_pairs: *sample_pairs,
+            k,
+        },
+    };
+    let slices = PairSlices {
+        st: state,
+        rr: distance,
+        sig: normal_stress,
+        eij: strain_first,
+        eji: strain_second,
+        tau: shear_stress,
+        mu: moment,
+        rc: contact_distance,
+        dr_arm: increment_then_arm,
+    };
+    (inputs, slices)
+}
+
+/// A pair as stage F leaves it: what the sums of its automata read.
+struct UpdatedPair {
+    q: usize,
+    i: usize,
+    j: usize,
+    /// n^(n+1)
+    n: [f64; 3],
+    sig: f64,
+    tau: [f64; 3],
+    mu: [f64; 3],
+    /// r^(n+1) and the contact arm q_ij of `first`
+    r: f64,
+    q_ij: f64,
+}
+
+/// Stage F on the pairs `range.0..range.1` (slices starting at pair `p_off`), in ascending
+/// order, handing each updated pair to `after`.
+fn update_pairs(
+    range: (usize, usize),
+    sl: PairSlices,
+    p_off: usize,
+    inputs: &BlockInputs,
+    mut after: impl FnMut(UpdatedPair),
+) {
+    let PairSlices {
+        st,
+        rr,
+        sig,
+        eij,
+        eji,
+        tau,
+        mu,
+        rc,
+        dr_arm,
+    } = sl;
+    for q in range.0..range.1 {
+        let m = q - p_off;
+        let (i, j) = (inputs.first[q] as usize, inputs.second[q] as usize);
+        let n = update_pair(
+            q,
+            i,
+            j,
+            inputs.next_distance[q],
+            PairSlot {
+                st: &mut st[m],
+                rr: &mut rr[m],
+                sig: &mut sig[m],
+                eij: &mut eij[m],
+                eji: &mut eji[m],
+                tau: &mut tau[m],
+                mu: &mut mu[m],
+                rc: &mut rc[m],
+                dr_arm: &mut dr_arm[m],
+            },
+            &inputs.pair,
+        );
+        after(UpdatedPair {
+            q,
+            i,
+            j,
+            n,
+            sig: sig[m],
+            tau: tau[m],
+            mu: mu[m],
+            r: rr[m],
+            q_ij: dr_arm[m],
         });
+    }
 }
 
 /// One pair's mutable state and its step slot, as stage F updates them.
@@ -712,10 +782,12 @@ fn gather_kick(
             let mut bad = u32::MAX;
             for m in 0..fo.len() {
                 let i = i0 + m;
-                let (f, t, s9) = match summed {
-                    Some((sums, blocks)) if !in_head(blocks, i) => {
-                        (sums[i].force, sums[i].torque, sums[i].stress)
-                    }
+                let PairSums {
+                    force: f,
+                    torque: t,
+                    stress: s9,
+                } = match summed {
+                    Some((sums, blocks)) if !in_head(blocks, i) => sums[i],
                     _ => gather_sums(p, position, contact_arm, i),
                 };
                 let iv = 1.0 / volume[i];
@@ -770,39 +842,50 @@ fn in_head(blocks: &[Block], i: usize) -> bool {
 /// F_i, M_i and the nine products q n ⊗ F of automaton `i`, summed over its pairs in ascending
 /// order from the state the pair stage left (the CSR gather).
 #[inline(always)]
-fn gather_sums(
-    p: &Pairs,
-    position: &[[f64; 3]],
-    contact_arm: &[f64],
-    i: usize,
-) -> ([f64; 3], [f64; 3], [f64; 9]) {
-    let mut f = [0.0; 3];
-    let mut t = [0.0; 3];
-    let mut s9 = [0.0; 9];
+fn gather_sums(p: &Pairs, position: &[[f64; 3]], contact_arm: &[f64], i: usize) -> PairSums {
+    let mut sums = PairSums::default();
     for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
         let q = q as usize;
         // n^(n+1) as the pair stage formed it: (x_j − x_i)/r^(n+1)
         let (fi, fj) = (p.first[q] as usize, p.second[q] as usize);
         let n = direction(position, fi, fj, p.distance[q]);
-        let fp = pair_force(p, q, n);
+        let sa = p.area[q];
+        let fp = force_of(sa, p.normal_stress[q], p.shear_stress[q], n);
+        let sm_ = scale(p.moment[q], sa);
         // the contact arm q_ij left by the pair stage; q_ji = r − q_ij
         let q_ij = contact_arm[q];
-        let sm_ = scale(p.moment[q], p.area[q]);
-        let arm = if fi == i {
-            f = add(f, fp);
-            t = add(t, sm_);
-            q_ij
-        } else {
-            f = sub(f, fp);
-            t = sub(t, sm_);
-            p.distance[q] - q_ij
-        };
-        // torque of the contact force at the contact point: q n × F (both sides)
-        t = add(t, scale(cross(n, fp), arm));
-        // stress: q n ⊗ F (the same outer product for both sides)
-        add_outer(&mut s9, arm, n, fp);
+        let is_first = fi == i;
+        let arm = if is_first { q_ij } else { p.distance[q] - q_ij };
+        add_terms(&mut sums, is_first, fp, sm_, cross(n, fp), arm, n);
     }
-    (f, t, s9)
+    sums
+}
+
+/// Adds one pair's terms to the sums of one of its automata, `first` (the force F and the
+/// specific moment S μ as they act on it) or `second` (their opposites), with its contact arm:
+/// the torque q n × F and the stress products q n ⊗ F. The pair stage's sums and the CSR gather
+/// both add through here, in ascending pair order, which is what makes them bit-identical.
+#[inline(always)]
+fn add_terms(
+    sums: &mut PairSums,
+    is_first: bool,
+    fp: [f64; 3],
+    sm_: [f64; 3],
+    n_cross_f: [f64; 3],
+    arm: f64,
+    n: [f64; 3],
+) {
+    if is_first {
+        sums.force = add(sums.force, fp);
+        sums.torque = add(sums.torque, sm_);
+    } else {
+        sums.force = sub(sums.force, fp);
+        sums.torque = sub(sums.torque, sm_);
+    }
+    // torque of the contact force at the contact point: q n × F (both sides)
+    sums.torque = add(sums.torque, scale(n_cross_f, arm));
+    // stress: q n ⊗ F (the same outer product for both sides)
+    add_outer(&mut sums.stress, arm, n, fp);
 }
 
 /// s9 += (arm n) ⊗ F, row-major.
@@ -897,47 +980,15 @@ fn pair_update_summed(
     blocks: &[Block],
     k: &StepConstants,
 ) {
-    let Pairs {
-        first,
-        second,
-        state,
-        distance,
-        normal_stress,
-        strain_first,
-        strain_second,
-        shear_stress,
-        moment,
-        area,
-        contact_distance,
-        sample_pairs,
-        ..
-    } = p;
-    let sample_pairs = *sample_pairs;
-    let inputs = BlockInputs {
-        first,
-        second,
-        area,
+    let sample_pairs = p.sample_pairs;
+    let (inputs, all) = pair_stage_views(
+        a,
+        p,
+        mean_stress_increment,
+        increment_then_arm,
         next_distance,
-        pair: PairInputs {
-            x: &a.position,
-            xp: &a.reference_position,
-            w: &a.angular_velocity,
-            dsm: mean_stress_increment,
-            sample_pairs,
-            k,
-        },
-    };
-    let all = PairSlices {
-        st: state,
-        rr: distance,
-        sig: normal_stress,
-        eij: strain_first,
-        eji: strain_second,
-        tau: shear_stress,
-        mu: moment,
-        rc: contact_distance,
-        dr_arm: increment_then_arm,
-    };
+        k,
+    );
     let (sample, appended) = all.split(sample_pairs);
     run_blocks(blocks, sample, &mut *sums, 0, 0, &inputs);
     let n_appended = appended.st.len();
@@ -995,65 +1046,18 @@ fn add_pairs(
     inputs: &BlockInputs,
     owns: impl Fn(usize) -> bool,
 ) {
-    let PairSlices {
-        st,
-        rr,
-        sig,
-        eij,
-        eji,
-        tau,
-        mu,
-        rc,
-        dr_arm,
-    } = sl;
-    for q in range.0..range.1 {
-        let m = q - p_off;
-        let (i, j) = (inputs.first[q] as usize, inputs.second[q] as usize);
-        let n = update_pair(
-            q,
-            i,
-            j,
-            inputs.next_distance[q],
-            PairSlot {
-                st: &mut st[m],
-                rr: &mut rr[m],
-                sig: &mut sig[m],
-                eij: &mut eij[m],
-                eji: &mut eji[m],
-                tau: &mut tau[m],
-                mu: &mut mu[m],
-                rc: &mut rc[m],
-                dr_arm: &mut dr_arm[m],
-            },
-            &inputs.pair,
-        );
-        // the terms of the CSR gather, formed from the same values in the same order
-        let sa = inputs.area[q];
-        let (s, t) = (sig[m], tau[m]);
-        let fp = [
-            sa * (s * n[0] + t[0]),
-            sa * (s * n[1] + t[1]),
-            sa * (s * n[2] + t[2]),
-        ];
-        let sm_ = scale(mu[m], sa);
-        let c = cross(n, fp);
-        let q_ij = dr_arm[m];
-        if owns(i) {
-            let acc = &mut sums[i - a_off];
-            acc.force = add(acc.force, fp);
-            acc.torque = add(acc.torque, sm_);
-            acc.torque = add(acc.torque, scale(c, q_ij));
-            add_outer(&mut acc.stress, q_ij, n, fp);
+    update_pairs(range, sl, p_off, inputs, |u| {
+        let sa = inputs.area[u.q];
+        let fp = force_of(sa, u.sig, u.tau, u.n);
+        let sm_ = scale(u.mu, sa);
+        let c = cross(u.n, fp);
+        if owns(u.i) {
+            add_terms(&mut sums[u.i - a_off], true, fp, sm_, c, u.q_ij, u.n);
         }
-        if owns(j) {
-            let q_ji = rr[m] - q_ij;
-            let acc = &mut sums[j - a_off];
-            acc.force = sub(acc.force, fp);
-            acc.torque = sub(acc.torque, sm_);
-            acc.torque = add(acc.torque, scale(c, q_ji));
-            add_outer(&mut acc.stress, q_ji, n, fp);
+        if owns(u.j) {
+            add_terms(&mut sums[u.j - a_off], false, fp, sm_, c, u.r - u.q_ij, u.n);
         }
-    }
+    });
 }
 
 /// Stage H: breaks the bonded pairs whose pair-averaged tensor exceeds min(σc_i, σc_j).
@@ -1140,15 +1144,14 @@ fn many_body_increments(
     }
 }
 
-/// The force S_p (σ_p n + τ_p) of pair `q` with direction `n` on its `first` automaton, from the
-/// state as the pair stage left it (zero for an open pair, whose σ_p and τ_p are zero).
+/// The force S_p (σ_p n + τ_p) of a pair with area `sa`, stresses `sig` and `tau` and direction
+/// `n` on its `first` automaton (zero for an open pair, whose σ_p and τ_p are zero).
 #[inline(always)]
-fn pair_force(p: &Pairs, q: usize, n: [f64; 3]) -> [f64; 3] {
-    let (s, t, sa) = (p.normal_stress[q], p.shear_stress[q], p.area[q]);
+fn force_of(sa: f64, sig: f64, tau: [f64; 3], n: [f64; 3]) -> [f64; 3] {
     [
-        sa * (s * n[0] + t[0]),
-        sa * (s * n[1] + t[1]),
-        sa * (s * n[2] + t[2]),
+        sa * (sig * n[0] + tau[0]),
+        sa * (sig * n[1] + tau[1]),
+        sa * (sig * n[2] + tau[2]),
     ]
 }
 
