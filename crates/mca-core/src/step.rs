@@ -5,17 +5,17 @@
 //! |---|---|---|
 //! | A `kick_drift` | automata | half kick v, ω; boundary velocities at t + Δt/2; drift x, θ |
 //! | B `distances` | pairs | r^(n+1), Δr (min(r, r_c) for broken pairs), contact/open state |
-//! | C `predict` | automata | predictor pass 1: Δσm_i = (G/R) Σ w Δr / (1 − D Σ w) |
-//! | E `correct` | automata | predictor pass 2: trial σ_p of each pair with pass-1 Δσm; Δσm_i = σm_i(trial) − σm_i^n |
+//! | C `first_pass` | pairs, then automata | predictor pass 1: Δσm_i = (G/R) Σ w Δr / (1 − D Σ w) |
+//! | E `correct` | pairs, then automata | predictor pass 2: trial σ_p of each pair with pass-1 Δσm; Δσm_i = σm_i(trial) − σm_i^n |
 //! | F `pairs` | pairs | normal law, open/contact, objective rotation of τ and μ, shear, moment, friction; F_p and its terms added to the sums of F_i, M_i, σ_i |
 //! | G `gather` | automata | F_i, M_i, σ_i from the sums (or the fixed CSR order), σm_i, work, final kick, boundary velocities at t + Δt |
 //! | H `fracture` | pairs | pair-averaged tensor, criterion, Bonded → Contact (effective next step) |
 //!
 //! With the lagged predictor, C–E are replaced by Δσm_i = σm_i^n − σm_i^(n−1). (The letters
 //! are those of docs/model.md, "The step"; pass 2 once had a pair stage D of its own, which
-//! stored the trial contributions per pair. Stage E now evaluates the trial stress of each pair
-//! at both of its automata: the same few flops twice, against a parallel region and 16 bytes
-//! per pair less.)
+//! stored the trial contributions per pair. Stages C and E now add each pair's terms to the
+//! sums of both of its automata in the pair-ordered blocks described below, into the two
+//! per-automaton buffers of Δσm, and then finish each automaton's value from its sums.)
 //!
 //! Determinism: every per-automaton sum adds the automaton's pair terms in ascending pair order
 //! (no atomics), and the floating-point reductions (energies) are summed over fixed-size chunks
@@ -26,8 +26,8 @@
 //! order, as a gather over its pair list would add them; the few automata a block shares with
 //! earlier blocks (its head, about one layer of the brick) are gathered over their pair lists
 //! in stage G. So each pair is visited once instead of three times (stage F and twice in the
-//! gather), with the same bits. Pair lists in another order (grown by the new-contact search)
-//! take the gather for every automaton.
+//! gather), with the same bits. The predictor passes C and E sum the same way. Pair lists in
+//! another order (hand-made ones) take the gather for every automaton.
 //! The step allocates nothing: the stage scratch lives in a `StepWorkspace` the simulation
 //! allocates once, apart from the state that observers read.
 //!
@@ -212,14 +212,22 @@ pub(crate) fn step(
     let t2 = Instant::now();
     match k.predictor {
         Predictor::TwoPass | Predictor::FourPass => {
-            predict(automata, pairs, pair_length, dsm, k, radius);
+            let pred = Predictor1 {
+                a: automata,
+                p: pairs,
+                distance_increment: pair_length,
+                k,
+                radius,
+                blocks,
+            };
+            pred.first_pass(dsm, spare);
             let corrections = if k.predictor == Predictor::FourPass {
                 3
             } else {
                 1
             };
             for _ in 0..corrections {
-                correct(automata, pairs, pair_length, dsm, spare, k, radius);
+                pred.correct(dsm, spare);
                 std::mem::swap(&mut dsm, &mut spare);
             }
         }
@@ -368,96 +376,294 @@ fn distances(
         });
 }
 
-/// Stage C: predictor pass 1, Δσm_i = 2G Σ w Δr/(2R) / (1 − D Σ w) with w = R S_p / (3 V_i)
-/// over the pairs that interact (exact for a homogeneous strain of a full neighbourhood).
-fn predict(
-    a: &Automata,
-    p: &Pairs,
-    distance_increment: &[f64],
-    mean_stress_increment: &mut [f64],
-    k: &StepConstants,
+/// The predictor stages C and E (docs/model.md, "Mean-stress predictor") over one step's
+/// distance increments. With blocks planned (see [`pair_update_summed`]), each pass visits
+/// every pair once, in its block and in ascending order, and adds the pair's terms to the sums
+/// of both of its automata (those outside the block heads), then finishes each automaton's
+/// value from its sums, gathering the head automata over their pair lists; without blocks every
+/// automaton gathers over its pair list. Both add an automaton's terms in ascending pair order
+/// from 0, through the same term functions, so they give the same bits.
+struct Predictor1<'a> {
+    a: &'a Automata,
+    p: &'a Pairs,
+    distance_increment: &'a [f64],
+    k: &'a StepConstants,
     radius: f64,
-) {
-    let volume = &a.volume;
-    mean_stress_increment
-        .par_chunks_mut(AUTOMATON_CHUNK)
-        .enumerate()
-        .for_each(|(c, dsm)| {
-            let i0 = c * AUTOMATON_CHUNK;
-            for m in 0..dsm.len() {
-                let i = i0 + m;
-                let (mut s, mut omega) = (0.0, 0.0);
-                for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
-                    let q = q as usize;
-                    if p.state[q] != PairState::Open {
-                        s += p.area[q] * distance_increment[q];
-                        // a new contact has no many-body term: it adds no coupling
-                        if q < p.sample_pairs {
-                            omega += p.area[q];
-                        }
-                    }
-                }
-                let w = radius / (3.0 * volume[i]);
-                dsm[m] = k.g_over_r * w * s / (1.0 - k.many_body * w * omega);
-            }
-        });
+    blocks: &'a [Block],
 }
 
-/// Stage E, predictor pass 2: Δσm_i = (1/(3V_i)) Σ q S σ_trial − σm_i^n, where σ_trial is the
-/// pair stress with the increments of the previous pass (`pass_in`, both automata of the pair);
-/// writes `pass_out`. Each pair's trial stress is evaluated at both of its automata, with the
-/// same inputs, so both see the same value.
-fn correct(
-    a: &Automata,
-    p: &Pairs,
-    distance_increment: &[f64],
-    pass_in: &[f64],
-    pass_out: &mut [f64],
-    k: &StepConstants,
-    radius: f64,
-) {
-    let (mean_stress, volume) = (&a.mean_stress, &a.volume);
-    let Pairs {
-        first,
-        second,
-        state,
-        normal_stress,
-        strain_first,
-        strain_second,
-        area,
-        ..
-    } = p;
-    pass_out
-        .par_chunks_mut(AUTOMATON_CHUNK)
-        .enumerate()
-        .for_each(|(c, dsm)| {
-            let i0 = c * AUTOMATON_CHUNK;
-            for m in 0..dsm.len() {
-                let i = i0 + m;
-                let mut s = 0.0;
-                for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
-                    let q = q as usize;
-                    if state[q] == PairState::Open {
-                        continue;
-                    }
-                    let (fi, fj) = (first[q] as usize, second[q] as usize);
-                    let (dsm_i, dsm_j) = many_body_increments(q, p.sample_pairs, pass_in, fi, fj);
-                    let (de_ij, de_ji, dsig) =
-                        k.normal.increment(distance_increment[q], dsm_i, dsm_j);
-                    let mut sig = normal_stress[q] + dsig;
-                    if state[q] != PairState::Bonded {
-                        sig = sig.min(0.0);
-                    }
-                    let f = area[q] * sig * radius;
-                    s += if fi == i {
-                        f * (1.0 + strain_first[q] + de_ij)
+impl Predictor1<'_> {
+    /// Stage C: predictor pass 1, Δσm_i = 2G Σ w Δr/(2R) / (1 − D Σ w) with w = R S_p / (3 V_i)
+    /// over the pairs that interact (exact for a homogeneous strain of a full neighbourhood),
+    /// into `mean_stress_increment`; `scratch` holds the sums of S_p meanwhile.
+    fn first_pass(&self, mean_stress_increment: &mut [f64], scratch: &mut [f64]) {
+        let (p, dr) = (self.p, self.distance_increment);
+        let summed = !self.blocks.is_empty();
+        if summed {
+            // Σ S_p Δr into the increments' buffer, Σ S_p (sample pairs) into the scratch
+            self.add_pair_terms(
+                [&mut *mean_stress_increment, &mut *scratch],
+                &FirstPassTerms { p, dr },
+            );
+        }
+        let (blocks, a, k, radius) = (self.blocks, self.a, self.k, self.radius);
+        (
+            mean_stress_increment.par_chunks_mut(AUTOMATON_CHUNK),
+            scratch.par_chunks(AUTOMATON_CHUNK),
+        )
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, (dsm, omega_sums))| {
+                let i0 = c * AUTOMATON_CHUNK;
+                for m in 0..dsm.len() {
+                    let i = i0 + m;
+                    let (s, omega) = if summed && !in_head(blocks, i) {
+                        (dsm[m], omega_sums[m])
                     } else {
-                        f * (1.0 + strain_second[q] + de_ji)
+                        let (mut s, mut omega) = (0.0, 0.0);
+                        for q in pairs_of(p, i) {
+                            if let Some((sdr, area)) = first_pass_term(p, dr, q) {
+                                s += sdr;
+                                // a new contact has no many-body term: it adds no coupling
+                                if q < p.sample_pairs {
+                                    omega += area;
+                                }
+                            }
+                        }
+                        (s, omega)
                     };
+                    let w = radius / (3.0 * a.volume[i]);
+                    dsm[m] = k.g_over_r * w * s / (1.0 - k.many_body * w * omega);
                 }
-                dsm[m] = s / (3.0 * volume[i]) - mean_stress[i];
+            });
+    }
+
+    /// Stage E, predictor pass 2: Δσm_i = (1/(3V_i)) Σ q S σ_trial − σm_i^n, where σ_trial is
+    /// the pair stress with the increments of the previous pass (`pass_in`, both automata of the
+    /// pair); writes `pass_out`.
+    fn correct(&self, pass_in: &[f64], pass_out: &mut [f64]) {
+        let summed = !self.blocks.is_empty();
+        if summed {
+            self.add_pair_terms(
+                [&mut *pass_out],
+                &TrialTerms {
+                    pred: self,
+                    pass_in,
+                },
+            );
+        }
+        let (blocks, a, p) = (self.blocks, self.a, self.p);
+        pass_out
+            .par_chunks_mut(AUTOMATON_CHUNK)
+            .enumerate()
+            .for_each(|(c, dsm)| {
+                let i0 = c * AUTOMATON_CHUNK;
+                for m in 0..dsm.len() {
+                    let i = i0 + m;
+                    let s = if summed && !in_head(blocks, i) {
+                        dsm[m]
+                    } else {
+                        let mut s = 0.0;
+                        for q in pairs_of(p, i) {
+                            if let Some((t_first, t_second)) = self.trial_terms(q, pass_in) {
+                                s += if p.first[q] as usize == i {
+                                    t_first
+                                } else {
+                                    t_second
+                                };
+                            }
+                        }
+                        s
+                    };
+                    dsm[m] = s / (3.0 * a.volume[i]) - a.mean_stress[i];
+                }
+            });
+    }
+
+    /// The terms q S σ_trial of pair `q` in the mean stresses of its `first` and its `second`
+    /// (None for an open pair), σ_trial its stress with the increments `pass_in`: both from one
+    /// evaluation, so both automata see the same trial stress.
+    #[inline(always)]
+    fn trial_terms(&self, q: usize, pass_in: &[f64]) -> Option<(f64, f64)> {
+        let p = self.p;
+        let state = p.state[q];
+        if state == PairState::Open {
+            return None;
+        }
+        let (fi, fj) = (p.first[q] as usize, p.second[q] as usize);
+        let (dsm_i, dsm_j) = many_body_increments(q, p.sample_pairs, pass_in, fi, fj);
+        let (de_ij, de_ji, dsig) =
+            self.k
+                .normal
+                .increment(self.distance_increment[q], dsm_i, dsm_j);
+        let mut sig = p.normal_stress[q] + dsig;
+        if state != PairState::Bonded {
+            sig = sig.min(0.0);
+        }
+        let f = p.area[q] * sig * self.radius;
+        Some((
+            f * (1.0 + p.strain_first[q] + de_ij),
+            f * (1.0 + p.strain_second[q] + de_ji),
+        ))
+    }
+
+    /// Adds, in pair-ordered blocks, each pair's terms (`terms`: the term of `first`, the term of
+    /// `second`) to the `K` per-automaton sums `sums` of those of its automata that lie outside
+    /// the block heads, the sums starting from 0; then the terms of the pairs the new-contact
+    /// search appended, in ascending order (their ids exceed every sample pair's).
+    fn add_pair_terms<const K: usize, T: PairTerms<K>>(
+        &self,
+        mut sums: [&mut [f64]; K],
+        terms: &T,
+    ) {
+        let p = self.p;
+        let shorter = sums.each_mut().map(|s| &mut **s);
+        for_blocks(
+            self.blocks,
+            shorter,
+            0,
+            0,
+            &|parts: [&mut [f64]; K], _pair_at: usize, automaton_at: usize| {
+                let mut halves = parts.map(|s| {
+                    let (l, r) = s.split_at_mut(automaton_at);
+                    (Some(l), Some(r))
+                });
+                let left = std::array::from_fn(|k| halves[k].0.take().unwrap());
+                let right = std::array::from_fn(|k| halves[k].1.take().unwrap());
+                (left, right)
+            },
+            &|b: &Block, s: [&mut [f64]; K], _p_off: usize, a_off: usize| {
+                add_block_terms(b, s, a_off, p, terms)
+            },
+        );
+        for q in p.sample_pairs..p.first.len() {
+            let Some((t_first, t_second)) = terms.terms(q) else {
+                continue;
+            };
+            let (i, j) = (p.first[q] as usize, p.second[q] as usize);
+            if !in_head(self.blocks, i) {
+                terms.add(&mut sums, i, q, t_first);
             }
-        });
+            if !in_head(self.blocks, j) {
+                terms.add(&mut sums, j, q, t_second);
+            }
+        }
+    }
+}
+
+/// The per-pair terms of one predictor pass and how they add to the `K` per-automaton sums.
+trait PairTerms<const K: usize>: Sync {
+    type Term: Copy;
+    /// The terms of pair `q` in the sums of its `first` and its `second` (None: no terms).
+    fn terms(&self, q: usize) -> Option<(Self::Term, Self::Term)>;
+    /// Adds term `t` of pair `q` to the sums of automaton `m` (relative to the slices).
+    fn add(&self, sums: &mut [&mut [f64]; K], m: usize, q: usize, t: Self::Term);
+}
+
+/// Pass 1: S_p Δr and S_p of each pair that interacts, into Σ S_p Δr and Σ S_p.
+struct FirstPassTerms<'a> {
+    p: &'a Pairs,
+    dr: &'a [f64],
+}
+
+impl PairTerms<2> for FirstPassTerms<'_> {
+    type Term = (f64, f64);
+    #[inline(always)]
+    fn terms(&self, q: usize) -> Option<((f64, f64), (f64, f64))> {
+        let t = first_pass_term(self.p, self.dr, q)?;
+        Some((t, t))
+    }
+    #[inline(always)]
+    fn add(&self, [s, omega]: &mut [&mut [f64]; 2], m: usize, q: usize, (sdr, area): (f64, f64)) {
+        s[m] += sdr;
+        // a new contact has no many-body term: it adds no coupling
+        if q < self.p.sample_pairs {
+            omega[m] += area;
+        }
+    }
+}
+
+/// Pass 2: the trial terms q S σ_trial of each pair that interacts, into their sum.
+struct TrialTerms<'a, 'p> {
+    pred: &'a Predictor1<'p>,
+    pass_in: &'a [f64],
+}
+
+impl PairTerms<1> for TrialTerms<'_, '_> {
+    type Term = f64;
+    #[inline(always)]
+    fn terms(&self, q: usize) -> Option<(f64, f64)> {
+        self.pred.trial_terms(q, self.pass_in)
+    }
+    #[inline(always)]
+    fn add(&self, [s]: &mut [&mut [f64]; 1], m: usize, _q: usize, t: f64) {
+        s[m] += t;
+    }
+}
+
+/// One block of [`Predictor1::add_pair_terms`]: zeroes the sums of the block's automata outside
+/// its head, then adds its pairs' terms to them in ascending pair order.
+#[inline(never)]
+fn add_block_terms<const K: usize, T: PairTerms<K>>(
+    b: &Block,
+    mut s: [&mut [f64]; K],
+    a_off: usize,
+    p: &Pairs,
+    terms: &T,
+) {
+    let owned = b.head_end..b.hi;
+    for part in s.iter_mut() {
+        part[owned.start - a_off..owned.end - a_off].fill(0.0);
+    }
+    for q in b.pairs.0..b.pairs.1 {
+        let Some((t_first, t_second)) = terms.terms(q) else {
+            continue;
+        };
+        let (i, j) = (p.first[q] as usize, p.second[q] as usize);
+        if owned.contains(&i) {
+            terms.add(&mut s, i - a_off, q, t_first);
+        }
+        if owned.contains(&j) {
+            terms.add(&mut s, j - a_off, q, t_second);
+        }
+    }
+}
+
+/// Pass 1's terms of pair `q`: (S_p Δr, S_p) for a pair that interacts, None for an open one.
+#[inline(always)]
+fn first_pass_term(p: &Pairs, dr: &[f64], q: usize) -> Option<(f64, f64)> {
+    (p.state[q] != PairState::Open).then(|| (p.area[q] * dr[q], p.area[q]))
+}
+
+/// Runs `f(block, parts, p_off, a_off)` on each of `blocks`, `parts` split between them by
+/// `split(parts, pair, automaton)` before a block's first pair and first automaton (relative
+/// to the parts, which start at pair `p_off` and automaton `a_off`), halving the run for
+/// `rayon::join` (no allocation in the step).
+fn for_blocks<P, S, F>(blocks: &[Block], parts: P, p_off: usize, a_off: usize, split: &S, f: &F)
+where
+    P: Send,
+    S: Fn(P, usize, usize) -> (P, P) + Sync,
+    F: Fn(&Block, P, usize, usize) + Sync,
+{
+    if let [b] = blocks {
+        f(b, parts, p_off, a_off);
+        return;
+    }
+    let mid = blocks.len() / 2;
+    let at = blocks[mid];
+    let (left, right) = split(parts, at.pairs.0 - p_off, at.lo - a_off);
+    rayon::join(
+        || for_blocks(&blocks[..mid], left, p_off, a_off, split, f),
+        || for_blocks(&blocks[mid..], right, at.pairs.0, at.lo, split, f),
+    );
+}
+
+/// The pair ids of automaton `i`'s pair list (ascending).
+#[inline(always)]
+fn pairs_of(p: &Pairs, i: usize) -> impl Iterator<Item = usize> + '_ {
+    p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize]
+        .iter()
+        .map(|&q| q as usize)
 }
 
 /// Stage F: the pair laws. Reads Δr from `increment_then_arm` and overwrites it with the contact
@@ -1005,8 +1211,8 @@ fn pair_update_summed(
     }
 }
 
-/// Runs the blocks `blocks`, whose slices start at pair `p_off` and automaton `a_off`, halving
-/// the run for `rayon::join` (no allocation in the step).
+/// Runs the blocks `blocks` of stage F, whose slices start at pair `p_off` and automaton
+/// `a_off`.
 fn run_blocks(
     blocks: &[Block],
     pairs: PairSlices,
@@ -1015,22 +1221,22 @@ fn run_blocks(
     a_off: usize,
     inputs: &BlockInputs,
 ) {
-    if let [b] = blocks {
-        for s in &mut sums[b.head_end - a_off..b.hi - a_off] {
-            *s = PairSums::default();
-        }
-        add_pairs(b.pairs, pairs, sums, p_off, a_off, inputs, |i| {
-            (b.head_end..b.hi).contains(&i)
-        });
-        return;
-    }
-    let mid = blocks.len() / 2;
-    let at = blocks[mid];
-    let (left, right) = pairs.split(at.pairs.0 - p_off);
-    let (sums_left, sums_right) = sums.split_at_mut(at.lo - a_off);
-    rayon::join(
-        || run_blocks(&blocks[..mid], left, sums_left, p_off, a_off, inputs),
-        || run_blocks(&blocks[mid..], right, sums_right, at.pairs.0, at.lo, inputs),
+    for_blocks(
+        blocks,
+        (pairs, sums),
+        p_off,
+        a_off,
+        &|(pairs, sums): (PairSlices, &mut [PairSums]), pair_at, automaton_at| {
+            let (pl, pr) = pairs.split(pair_at);
+            let (sl, sr) = sums.split_at_mut(automaton_at);
+            ((pl, sl), (pr, sr))
+        },
+        &|b, (pairs, sums), p_off, a_off| {
+            sums[b.head_end - a_off..b.hi - a_off].fill(PairSums::default());
+            add_pairs(b.pairs, pairs, sums, p_off, a_off, inputs, |i| {
+                (b.head_end..b.hi).contains(&i)
+            });
+        },
     );
 }
 
