@@ -576,28 +576,23 @@ impl Simulation {
     pub(crate) fn refresh_forces(&mut self) -> f64 {
         let Simulation {
             state,
-            workspace,
             constants,
             pool,
             partials,
             ..
         } = self;
-        pool.install(|| refresh_forces(state, workspace, constants, partials));
+        pool.install(|| refresh_forces(state, constants, partials));
         self.partials.iter().map(|p| p.kinetic).sum()
     }
 
     /// After [`Simulation::refresh_forces`]: the largest ratio of a bonded pair's equivalent
     /// stress to its strength under the simulation's criterion (None when fracture is off).
     pub(crate) fn max_criterion_ratio(&self) -> Option<f64> {
-        let (a, p, arm) = (
-            &self.state.automata,
-            &self.state.pairs,
-            &self.workspace.pair_length,
-        );
+        let (a, p) = (&self.state.automata, &self.state.pairs);
         self.pool.install(|| match &self.constants.fracture {
             Fracture::None => None,
-            Fracture::Mises(c) => Some(max_criterion_ratio(a, p, arm, c)),
-            Fracture::DruckerPrager(c) => Some(max_criterion_ratio(a, p, arm, c)),
+            Fracture::Mises(c) => Some(max_criterion_ratio(a, p, c)),
+            Fracture::DruckerPrager(c) => Some(max_criterion_ratio(a, p, c)),
         })
     }
 

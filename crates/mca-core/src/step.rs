@@ -4,7 +4,7 @@
 //! | stage | over | what |
 //! |---|---|---|
 //! | A `kick_drift` | automata | half kick v, ω; boundary velocities at t + Δt/2; drift x, θ |
-//! | B `distances` | pairs | r^(n+1), Δr (min(r, r_c) for broken pairs), contact/open state |
+//! | B `distances` | pairs | r^(n+1), contact/open state of broken pairs (Δr is formed from r^(n+1) and r^n where it is read, min(r, r_c) for broken pairs) |
 //! | C `first_pass` | pairs, then automata | predictor pass 1: Δσm_i = (G/R) Σ w Δr / (1 − D Σ w) |
 //! | E `correct` | pairs, then automata | predictor pass 2: trial σ_p of each pair with pass-1 Δσm; Δσm_i = σm_i(trial) − σm_i^n |
 //! | F `pairs` | pairs | normal law, open/contact, objective rotation of τ and μ, shear, moment, friction; F_p and its terms added to the sums of F_i, M_i, σ_i |
@@ -198,7 +198,6 @@ pub(crate) fn step(
     // slices by what they hold in that stage
     let StepWorkspace {
         automaton_stress: [stress_a, stress_b],
-        pair_length,
         next_distance,
         sums,
         blocks,
@@ -208,14 +207,14 @@ pub(crate) fn step(
     let t0 = Instant::now();
     kick_drift(automata, k.dt, bc_half);
     let t1 = Instant::now();
-    distances(pairs, &automata.position, pair_length, next_distance);
+    distances(pairs, &automata.position, next_distance);
     let t2 = Instant::now();
     match k.predictor {
         Predictor::TwoPass | Predictor::FourPass => {
             let pred = Predictor1 {
                 a: automata,
                 p: pairs,
-                distance_increment: pair_length,
+                next_distance,
                 k,
                 radius,
                 blocks,
@@ -240,29 +239,20 @@ pub(crate) fn step(
     }
     let t3 = Instant::now();
     let summed = if blocks.is_empty() {
-        pair_update(automata, pairs, dsm, pair_length, next_distance, k);
+        pair_update(automata, pairs, dsm, next_distance, k);
         None
     } else {
-        pair_update_summed(
-            automata,
-            pairs,
-            dsm,
-            pair_length,
-            next_distance,
-            sums,
-            blocks,
-            k,
-        );
+        pair_update_summed(automata, pairs, dsm, next_distance, sums, blocks, k);
         Some((&sums[..], &blocks[..]))
     };
     let t4 = Instant::now();
-    gather_kick(automata, pairs, pair_length, k, bc_end, partials, summed);
+    gather_kick(automata, pairs, k, bc_end, partials, summed);
     let t5 = Instant::now();
     // Δσm is spent: its buffer takes the fracture bounds
     let newly_broken = match k.fracture {
         Fracture::None => 0,
-        Fracture::Mises(c) => fracture(automata, pairs, pair_length, dsm, &c),
-        Fracture::DruckerPrager(c) => fracture(automata, pairs, pair_length, dsm, &c),
+        Fracture::Mises(c) => fracture(automata, pairs, dsm, &c),
+        Fracture::DruckerPrager(c) => fracture(automata, pairs, dsm, &c),
     };
     let t6 = Instant::now();
     timers.kick_drift += t1 - t0;
@@ -327,31 +317,24 @@ fn kick_drift(a: &mut Automata, dt: f64, bc: &Prescribed) {
         });
 }
 
-/// Stage B: distance increments, r^(n+1) and the open/contact state of broken pairs.
-fn distances(
-    p: &mut Pairs,
-    position: &[[f64; 3]],
-    distance_increment: &mut [f64],
-    next_distance: &mut [f64],
-) {
+/// Stage B: r^(n+1) and the open/contact state of broken pairs (the distance increments the
+/// stages after read are formed from r^(n+1) where they are needed: [`distance_increment`]).
+fn distances(p: &mut Pairs, position: &[[f64; 3]], next_distance: &mut [f64]) {
     let Pairs {
         first,
         second,
         state,
-        distance,
         contact_distance,
         ..
     } = p;
-    let (first, second, distance, contact_distance) =
-        (&*first, &*second, &*distance, &*contact_distance);
+    let (first, second, contact_distance) = (&*first, &*second, &*contact_distance);
     (
         state.par_chunks_mut(PAIR_CHUNK),
-        distance_increment.par_chunks_mut(PAIR_CHUNK),
         next_distance.par_chunks_mut(PAIR_CHUNK),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (st, dr, keep))| {
+        .for_each(|(c, (st, keep))| {
             let p0 = c * PAIR_CHUNK;
             for k in 0..st.len() {
                 let p = p0 + k;
@@ -361,12 +344,8 @@ fn distances(
                 ));
                 // r^(n+1) waits for the pair stage, which would otherwise take a second root
                 keep[k] = r;
-                if st[k] == PairState::Bonded {
-                    dr[k] = r - distance[p];
-                } else {
-                    let rc = contact_distance[p];
-                    dr[k] = CoulombContact::effective_increment(distance[p], r, rc);
-                    st[k] = if r < rc {
+                if st[k] != PairState::Bonded {
+                    st[k] = if r < contact_distance[p] {
                         PairState::Contact
                     } else {
                         PairState::Open
@@ -386,7 +365,8 @@ fn distances(
 struct Predictor1<'a> {
     a: &'a Automata,
     p: &'a Pairs,
-    distance_increment: &'a [f64],
+    /// r^(n+1) of stage B (the state's `distance` is still r^n).
+    next_distance: &'a [f64],
     k: &'a StepConstants,
     radius: f64,
     blocks: &'a [Block],
@@ -397,13 +377,13 @@ impl Predictor1<'_> {
     /// over the pairs that interact (exact for a homogeneous strain of a full neighbourhood),
     /// into `mean_stress_increment`; `scratch` holds the sums of S_p meanwhile.
     fn first_pass(&self, mean_stress_increment: &mut [f64], scratch: &mut [f64]) {
-        let (p, dr) = (self.p, self.distance_increment);
+        let (p, next_distance) = (self.p, self.next_distance);
         let summed = !self.blocks.is_empty();
         if summed {
             // Σ S_p Δr into the increments' buffer, Σ S_p (sample pairs) into the scratch
             self.add_pair_terms(
                 [&mut *mean_stress_increment, &mut *scratch],
-                &FirstPassTerms { p, dr },
+                &FirstPassTerms { p, next_distance },
             );
         }
         let (blocks, a, k, radius) = (self.blocks, self.a, self.k, self.radius);
@@ -422,7 +402,7 @@ impl Predictor1<'_> {
                     } else {
                         let (mut s, mut omega) = (0.0, 0.0);
                         for q in pairs_of(p, i) {
-                            if let Some((sdr, area)) = first_pass_term(p, dr, q) {
+                            if let Some((sdr, area)) = first_pass_term(p, next_distance, q) {
                                 s += sdr;
                                 // a new contact has no many-body term: it adds no coupling
                                 if q < p.sample_pairs {
@@ -495,7 +475,7 @@ impl Predictor1<'_> {
         let (de_ij, de_ji, dsig) =
             self.k
                 .normal
-                .increment(self.distance_increment[q], dsm_i, dsm_j);
+                .increment(distance_increment(p, self.next_distance, q), dsm_i, dsm_j);
         let mut sig = p.normal_stress[q] + dsig;
         if state != PairState::Bonded {
             sig = sig.min(0.0);
@@ -563,14 +543,15 @@ trait PairTerms<const K: usize>: Sync {
 /// Pass 1: S_p Δr and S_p of each pair that interacts, into Σ S_p Δr and Σ S_p.
 struct FirstPassTerms<'a> {
     p: &'a Pairs,
-    dr: &'a [f64],
+    /// r^(n+1) of stage B.
+    next_distance: &'a [f64],
 }
 
 impl PairTerms<2> for FirstPassTerms<'_> {
     type Term = (f64, f64);
     #[inline(always)]
     fn terms(&self, q: usize) -> Option<((f64, f64), (f64, f64))> {
-        let t = first_pass_term(self.p, self.dr, q)?;
+        let t = first_pass_term(self.p, self.next_distance, q)?;
         Some((t, t))
     }
     #[inline(always)]
@@ -629,10 +610,63 @@ fn add_block_terms<const K: usize, T: PairTerms<K>>(
     }
 }
 
-/// Pass 1's terms of pair `q`: (S_p Δr, S_p) for a pair that interacts, None for an open one.
+/// Pass 1's terms of pair `q`: (S_p Δr, S_p) for a pair that interacts, None for an open one
+/// (`next_distance`: r^(n+1) of stage B).
 #[inline(always)]
-fn first_pass_term(p: &Pairs, dr: &[f64], q: usize) -> Option<(f64, f64)> {
-    (p.state[q] != PairState::Open).then(|| (p.area[q] * dr[q], p.area[q]))
+fn first_pass_term(p: &Pairs, next_distance: &[f64], q: usize) -> Option<(f64, f64)> {
+    (p.state[q] != PairState::Open).then(|| {
+        (
+            p.area[q] * distance_increment(p, next_distance, q),
+            p.area[q],
+        )
+    })
+}
+
+/// The normal distance increment Δr of pair `q` over the step, from stage B's r^(n+1) and the
+/// state's r^n (so from stage B until the pair stage writes r^(n+1)): r^(n+1) − r^n for a bonded
+/// pair, the increment of min(r, r_c) for a broken one.
+#[inline(always)]
+fn distance_increment(p: &Pairs, next_distance: &[f64], q: usize) -> f64 {
+    increment_of(
+        p.state[q],
+        p.distance[q],
+        next_distance[q],
+        p.contact_distance[q],
+    )
+}
+
+/// Δr of a pair in `state` (as stage B leaves it) moving from `r_old` to `r_new`, gap `r_c`.
+#[inline(always)]
+fn increment_of(state: PairState, r_old: f64, r_new: f64, r_c: f64) -> f64 {
+    if state == PairState::Bonded {
+        r_new - r_old
+    } else {
+        CoulombContact::effective_increment(r_old, r_new, r_c)
+    }
+}
+
+/// The contact arm q_ij of pair `q`'s `first` as the pair stage leaves it (q_ji = r − q_ij),
+/// from the pair's state after that stage: r/2 for an open pair, else the arms
+/// (1 + ε_ij, 1 + ε_ji) rescaled to sum to r, the same expression as the pair stage's (so the
+/// same bits).
+#[inline(always)]
+fn contact_arm(p: &Pairs, q: usize) -> f64 {
+    arm_of(
+        p.state[q],
+        p.distance[q],
+        p.strain_first[q],
+        p.strain_second[q],
+    )
+}
+
+/// [`contact_arm`] of a pair in `state` at distance `r` with strains `eij`, `eji`.
+#[inline(always)]
+fn arm_of(state: PairState, r: f64, eij: f64, eji: f64) -> f64 {
+    if state == PairState::Open {
+        return 0.5 * r;
+    }
+    let (qa, qb) = (1.0 + eij, 1.0 + eji);
+    qa * (r / (qa + qb))
 }
 
 /// Runs `f(block, parts, p_off, a_off)` on each of `blocks`, `parts` split between them by
@@ -666,26 +700,17 @@ fn pairs_of(p: &Pairs, i: usize) -> impl Iterator<Item = usize> + '_ {
         .map(|&q| q as usize)
 }
 
-/// Stage F: the pair laws. Reads Δr from `increment_then_arm` and overwrites it with the contact
-/// arm q_ij for the gather; reads r^(n+1) from `next_distance` and forms n^n from the reference
-/// positions and r^n. The pair force on `first`, S_p (σ_p n + τ_p), is left for the gather to
-/// form from the updated state.
+/// Stage F: the pair laws. Reads r^(n+1) from `next_distance`, forms Δr from it and r^n, and
+/// n^n from the reference positions and r^n. The pair force on `first`, S_p (σ_p n + τ_p), and
+/// the contact arm are left for the gather to form from the updated state.
 fn pair_update(
     a: &Automata,
     p: &mut Pairs,
     mean_stress_increment: &[f64],
-    increment_then_arm: &mut [f64],
     next_distance: &[f64],
     k: &StepConstants,
 ) {
-    let (inputs, all) = pair_stage_views(
-        a,
-        p,
-        mean_stress_increment,
-        increment_then_arm,
-        next_distance,
-        k,
-    );
+    let (inputs, all) = pair_stage_views(a, p, mean_stress_increment, next_distance, k);
     for_chunks(all, 0, &|p_off, chunk: PairSlices| {
         let range = (p_off, p_off + chunk.st.len());
         update_pairs(range, chunk, p_off, &inputs, |_| {});
@@ -717,7 +742,6 @@ fn pair_stage_views<'a>(
     a: &'a Automata,
     p: &'a mut Pairs,
     mean_stress_increment: &'a [f64],
-    increment_then_arm: &'a mut [f64],
     next_distance: &'a [f64],
     k: &'a StepConstants,
 ) -> (BlockInputs<'a>, PairSlices<'a>) {
@@ -759,7 +783,6 @@ fn pair_stage_views<'a>(
         tau: shear_stress,
         mu: moment,
         rc: contact_distance,
-        dr_arm: increment_then_arm,
     };
     (inputs, slices)
 }
@@ -797,12 +820,11 @@ fn update_pairs(
         tau,
         mu,
         rc,
-        dr_arm,
     } = sl;
     for q in range.0..range.1 {
         let m = q - p_off;
         let (i, j) = (inputs.first[q] as usize, inputs.second[q] as usize);
-        let n = update_pair(
+        let (n, q_ij) = update_pair(
             q,
             i,
             j,
@@ -816,7 +838,6 @@ fn update_pairs(
                 tau: &mut tau[m],
                 mu: &mut mu[m],
                 rc: &mut rc[m],
-                dr_arm: &mut dr_arm[m],
             },
             &inputs.pair,
         );
@@ -829,7 +850,7 @@ fn update_pairs(
             tau: tau[m],
             mu: mu[m],
             r: rr[m],
-            q_ij: dr_arm[m],
+            q_ij,
         });
     }
 }
@@ -844,8 +865,6 @@ struct PairSlot<'a> {
     tau: &'a mut [f64; 3],
     mu: &'a mut [f64; 3],
     rc: &'a mut f64,
-    /// Δr on entry, the contact arm q_ij on return.
-    dr_arm: &'a mut f64,
 }
 
 /// What stage F reads of the automata and the step.
@@ -859,9 +878,17 @@ struct PairInputs<'a> {
 }
 
 /// Stage F for pair `q` of automata `i` → `j` at the new distance `r`: returns the new
-/// direction n^(n+1) = (x_j − x_i)/r, which is [`direction`] of the positions and r.
+/// direction n^(n+1) = (x_j − x_i)/r, which is [`direction`] of the positions and r, and the
+/// contact arm q_ij of `first`, which is [`contact_arm`] of the updated pair.
 #[inline(always)]
-fn update_pair(q: usize, i: usize, j: usize, r: f64, s: PairSlot, a: &PairInputs) -> [f64; 3] {
+fn update_pair(
+    q: usize,
+    i: usize,
+    j: usize,
+    r: f64,
+    s: PairSlot,
+    a: &PairInputs,
+) -> ([f64; 3], f64) {
     let PairSlot {
         st,
         rr,
@@ -871,7 +898,6 @@ fn update_pair(q: usize, i: usize, j: usize, r: f64, s: PairSlot, a: &PairInputs
         tau,
         mu,
         rc,
-        dr_arm,
     } = s;
     let (x, xp, w, dsm, k) = (a.x, a.xp, a.w, a.dsm, a.k);
     let dt = k.dt;
@@ -879,9 +905,8 @@ fn update_pair(q: usize, i: usize, j: usize, r: f64, s: PairSlot, a: &PairInputs
     // r^(n+1) computed by stage B (no second square root)
     let inv_r = 1.0 / r;
     let n = scale(rv, inv_r);
-    let dr = *dr_arm;
-    // from here on the slot holds the contact arm q_ij for the gather
-    *dr_arm = 0.5 * r;
+    // Δr from r^n and the gap before this stage changes them
+    let dr = increment_of(*st, *rr, r, *rc);
     // n^n as the previous step formed it: (x_j − x_i)/r^n of its positions
     let n_old = direction(xp, i, j, *rr);
     let dphi = cross(n_old, n);
@@ -890,7 +915,7 @@ fn update_pair(q: usize, i: usize, j: usize, r: f64, s: PairSlot, a: &PairInputs
         *sig = 0.0;
         *tau = [0.0; 3];
         *mu = [0.0; 3];
-        return n;
+        return (n, 0.5 * r);
     }
     // normal law (spec step 5); a new contact has no many-body term
     let (dsm_i, dsm_j) = many_body_increments(q, a.sample_pairs, dsm, i, j);
@@ -905,14 +930,13 @@ fn update_pair(q: usize, i: usize, j: usize, r: f64, s: PairSlot, a: &PairInputs
         *sig = 0.0;
         *tau = [0.0; 3];
         *mu = [0.0; 3];
-        return n;
+        return (n, 0.5 * r);
     }
     *sig = s;
     // contact arms, rescaled so that q_ij + q_ji = r exactly (angular momentum)
     let (qa, qb) = (1.0 + *eij, 1.0 + *eji);
     let f = r / (qa + qb);
     let (q_ij, q_ji) = (qa * f, qb * f);
-    *dr_arm = q_ij;
     // objective rotation of the histories with the pair (spec step 7)
     let dth_i = scale(w[i], dt);
     let dth_j = scale(w[j], dt);
@@ -934,7 +958,7 @@ fn update_pair(q: usize, i: usize, j: usize, r: f64, s: PairSlot, a: &PairInputs
     }
     *tau = t;
     *mu = u;
-    n
+    (n, q_ij)
 }
 
 /// Stage G: gathers F_i, M_i and σ_i over each automaton's pairs in ascending order, the work of
@@ -943,7 +967,6 @@ fn update_pair(q: usize, i: usize, j: usize, r: f64, s: PairSlot, a: &PairInputs
 fn gather_kick(
     a: &mut Automata,
     p: &Pairs,
-    contact_arm: &[f64],
     k: &StepConstants,
     bc: &Prescribed,
     partials: &mut [Partial],
@@ -994,7 +1017,7 @@ fn gather_kick(
                     stress: s9,
                 } = match summed {
                     Some((sums, blocks)) if !in_head(blocks, i) => sums[i],
-                    _ => gather_sums(p, position, contact_arm, i),
+                    _ => gather_sums(p, position, i),
                 };
                 let iv = 1.0 / volume[i];
                 let s6 = [
@@ -1048,7 +1071,7 @@ fn in_head(blocks: &[Block], i: usize) -> bool {
 /// F_i, M_i and the nine products q n ⊗ F of automaton `i`, summed over its pairs in ascending
 /// order from the state the pair stage left (the CSR gather).
 #[inline(always)]
-fn gather_sums(p: &Pairs, position: &[[f64; 3]], contact_arm: &[f64], i: usize) -> PairSums {
+fn gather_sums(p: &Pairs, position: &[[f64; 3]], i: usize) -> PairSums {
     let mut sums = PairSums::default();
     for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
         let q = q as usize;
@@ -1058,8 +1081,8 @@ fn gather_sums(p: &Pairs, position: &[[f64; 3]], contact_arm: &[f64], i: usize) 
         let sa = p.area[q];
         let fp = force_of(sa, p.normal_stress[q], p.shear_stress[q], n);
         let sm_ = scale(p.moment[q], sa);
-        // the contact arm q_ij left by the pair stage; q_ji = r − q_ij
-        let q_ij = contact_arm[q];
+        // the contact arm q_ij of the pair stage; q_ji = r − q_ij
+        let q_ij = contact_arm(p, q);
         let is_first = fi == i;
         let arm = if is_first { q_ij } else { p.distance[q] - q_ij };
         add_terms(&mut sums, is_first, fp, sm_, cross(n, fp), arm, n);
@@ -1115,7 +1138,6 @@ struct PairSlices<'a> {
     tau: &'a mut [[f64; 3]],
     mu: &'a mut [[f64; 3]],
     rc: &'a mut [f64],
-    dr_arm: &'a mut [f64],
 }
 
 impl<'a> PairSlices<'a> {
@@ -1129,7 +1151,7 @@ impl<'a> PairSlices<'a> {
         let (tau0, tau1) = self.tau.split_at_mut(at);
         let (mu0, mu1) = self.mu.split_at_mut(at);
         let (rc0, rc1) = self.rc.split_at_mut(at);
-        let (arm0, arm1) = self.dr_arm.split_at_mut(at);
+
         (
             PairSlices {
                 st: st0,
@@ -1140,7 +1162,6 @@ impl<'a> PairSlices<'a> {
                 tau: tau0,
                 mu: mu0,
                 rc: rc0,
-                dr_arm: arm0,
             },
             PairSlices {
                 st: st1,
@@ -1151,7 +1172,6 @@ impl<'a> PairSlices<'a> {
                 tau: tau1,
                 mu: mu1,
                 rc: rc1,
-                dr_arm: arm1,
             },
         )
     }
@@ -1180,21 +1200,13 @@ fn pair_update_summed(
     a: &Automata,
     p: &mut Pairs,
     mean_stress_increment: &[f64],
-    increment_then_arm: &mut [f64],
     next_distance: &[f64],
     sums: &mut [PairSums],
     blocks: &[Block],
     k: &StepConstants,
 ) {
     let sample_pairs = p.sample_pairs;
-    let (inputs, all) = pair_stage_views(
-        a,
-        p,
-        mean_stress_increment,
-        increment_then_arm,
-        next_distance,
-        k,
-    );
+    let (inputs, all) = pair_stage_views(a, p, mean_stress_increment, next_distance, k);
     let (sample, appended) = all.split(sample_pairs);
     run_blocks(blocks, sample, &mut *sums, 0, 0, &inputs);
     let n_appended = appended.st.len();
@@ -1277,7 +1289,6 @@ fn add_pairs(
 fn fracture<C: FractureCriterion>(
     a: &Automata,
     p: &mut Pairs,
-    contact_arm: &[f64],
     equivalent_stress: &mut [f64],
     criterion: &C,
 ) -> usize {
@@ -1298,9 +1309,17 @@ fn fracture<C: FractureCriterion>(
         state,
         distance,
         contact_distance,
+        strain_first,
+        strain_second,
         ..
     } = p;
-    let (first, second, distance, arm) = (&*first, &*second, &*distance, contact_arm);
+    let (first, second, distance, eij, eji) = (
+        &*first,
+        &*second,
+        &*distance,
+        &*strain_first,
+        &*strain_second,
+    );
     let (stress, strength) = (&a.stress, &a.strength);
     (
         state.par_chunks_mut(PAIR_CHUNK),
@@ -1321,7 +1340,8 @@ fn fracture<C: FractureCriterion>(
                 if bound[i].max(bound[j]) <= limit {
                     continue;
                 }
-                let s = pair_tensor(arm[q] / distance[q], &stress[i], &stress[j]);
+                let arm = arm_of(st[m], distance[q], eij[q], eji[q]);
+                let s = pair_tensor(arm / distance[q], &stress[i], &stress[j]);
                 if criterion.equivalent_stress(&s) > limit {
                     st[m] = PairState::Contact;
                     rc[m] = f64::INFINITY;
@@ -1381,40 +1401,14 @@ fn pair_tensor(wi: f64, si: &[f64; 6], sj: &[f64; 6]) -> [f64; 6] {
 /// anything: the contact arms of stage F, then the gather of stage G with a zero time step (no
 /// kick, no work). Afterwards σm^(n−1) = σm^n, as in a steady state. For a state
 /// set up between steps (the elastic start of a loading run).
-pub(crate) fn refresh_forces(
-    state: &mut State,
-    workspace: &mut StepWorkspace,
-    k: &StepConstants,
-    partials: &mut [Partial],
-) {
+pub(crate) fn refresh_forces(state: &mut State, k: &StepConstants, partials: &mut [Partial]) {
     let State {
         automata, pairs, ..
     } = state;
-    let p = &*pairs;
-    workspace
-        .pair_length
-        .par_chunks_mut(PAIR_CHUNK)
-        .enumerate()
-        .for_each(|(c, arm)| {
-            let p0 = c * PAIR_CHUNK;
-            for m in 0..arm.len() {
-                let q = p0 + m;
-                let r = p.distance[q];
-                if p.state[q] == PairState::Open {
-                    arm[m] = 0.5 * r;
-                    continue;
-                }
-                // the arms exactly as the pair stage forms them (q_ij + q_ji = r), so that the
-                // forces refreshed from a step's histories are that step's bit for bit
-                let (qa, qb) = (1.0 + p.strain_first[q], 1.0 + p.strain_second[q]);
-                arm[m] = qa * (r / (qa + qb));
-            }
-        });
     let at_rest = StepConstants { dt: 0.0, ..*k };
     gather_kick(
         automata,
         pairs,
-        &workspace.pair_length,
         &at_rest,
         &Prescribed::default(),
         partials,
@@ -1432,7 +1426,6 @@ pub(crate) fn refresh_forces(
 pub(crate) fn max_criterion_ratio<C: FractureCriterion>(
     a: &Automata,
     p: &Pairs,
-    contact_arm: &[f64],
     criterion: &C,
 ) -> f64 {
     (0..p.first.len())
@@ -1442,7 +1435,11 @@ pub(crate) fn max_criterion_ratio<C: FractureCriterion>(
         .map(|q| {
             let (i, j) = (p.first[q] as usize, p.second[q] as usize);
             let limit = a.strength[i].min(a.strength[j]);
-            let s = pair_tensor(contact_arm[q] / p.distance[q], &a.stress[i], &a.stress[j]);
+            let s = pair_tensor(
+                contact_arm(p, q) / p.distance[q],
+                &a.stress[i],
+                &a.stress[j],
+            );
             criterion.equivalent_stress(&s) / limit
         })
         .reduce(|| 0.0, f64::max)

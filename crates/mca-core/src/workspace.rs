@@ -4,8 +4,9 @@
 //!
 //! To keep the memory per automaton down, a buffer carries two quantities in turn, and a value
 //! that a later stage can recompute from the state as cheaply as it could read it back (the
-//! pair force, from σ_p, τ_p, S_p and n; the direction n, from the positions and r, `State::pair_direction`) is not kept
-//! at all; the stages that write and read
+//! pair force, from σ_p, τ_p, S_p and n; the direction n, from the positions and r,
+//! `State::pair_direction`; the distance increment Δr, from r^(n+1) and r^n; the contact arm,
+//! from the pair's strains and r) is not kept at all; the stages that write and read
 //! each buffer are listed on the field, and the stage kernels take the buffers as slices named
 //! by what they hold in that stage. No value is read outside the step
 //! that wrote it: each quantity is written for every automaton or pair before any stage reads
@@ -26,11 +27,6 @@ pub(crate) struct StepWorkspace {
     /// for the equivalent stress σ_eq(σ_i) under the fracture criterion, the upper bound of the
     /// pair values.
     pub automaton_stress: [Vec<f64>; 2],
-    /// One length per pair (m), two quantities in turn:
-    /// - stages B–F: the normal distance increment Δr of the step (min(r, r_c) for broken pairs);
-    /// - stages F–H: the contact arm q_ij of `first`, q_ji = r − q_ij (written by F once it has
-    ///   read Δr, read by G and by the fracture stage's pair average).
-    pub pair_length: Vec<f64>,
     /// The distance r^(n+1) per pair (m), from stage B to stage F (so the pair stage takes no
     /// second square root).
     pub next_distance: Vec<f64>,
@@ -125,7 +121,6 @@ impl StepWorkspace {
         );
         StepWorkspace {
             automaton_stress: [vec![0.0; n_automata], vec![0.0; n_automata]],
-            pair_length: vec![0.0; n_pairs],
             next_distance: vec![0.0; n_pairs],
             sums: if blocks.is_empty() {
                 Vec::new()
@@ -143,7 +138,6 @@ impl StepWorkspace {
             .iter()
             .map(|v| v.capacity() * 8)
             .sum::<usize>()
-            + self.pair_length.capacity() * 8
             + self.next_distance.capacity() * 8
             + self.sums.capacity() * std::mem::size_of::<PairSums>()
             + std::mem::size_of_val(self)
