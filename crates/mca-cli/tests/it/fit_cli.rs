@@ -16,7 +16,10 @@ static COUNTER: AtomicUsize = AtomicUsize::new(0);
 /// Writes `content` to a fresh file in a per-test temp directory.
 fn write_csv(content: &str) -> PathBuf {
     let k = COUNTER.fetch_add(1, Ordering::SeqCst);
-    let dir = std::env::temp_dir().join(format!("mca-fit-cli-{}-{k}", std::process::id()));
+    // under the target directory (cargo's scratch for integration tests), not the system's
+    // temp dir, which these small files would litter run after run
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("mca-fit-cli-{}-{k}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("data.csv");
     std::fs::write(&path, content).unwrap();

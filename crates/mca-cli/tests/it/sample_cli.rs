@@ -85,6 +85,7 @@ fn bad_input_is_one_line_naming_the_key_with_exit_2() {
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[sample\nbase = 3\n").unwrap();
     assert_input_error(&["sample", bad.to_str().unwrap()], "malformed TOML");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
