@@ -1,4 +1,4 @@
-//! `cargo xtask brittle-study [--preset quick|paper|contacts|contacts-low|smoke]`: what shapes
+//! `cargo xtask brittle-study [--preset quick|paper|contacts|contacts-low|contacts-high|contacts-friction|contacts-mid-friction|smoke]`: what shapes
 //! the post-peak branch of the loading diagram. For porous bricks loaded to fracture it varies
 //! one model choice at a time against a stated baseline (the broken-pair friction μ_f, whether
 //! broken pairs keep their full shear and moment resistance in compression, the loading
@@ -6,7 +6,10 @@
 //! strength, the strain at the peak and the strain the diagram needs after its peak to fall
 //! below half the peak (the paper's "sharp drop" for C ≤ 30 %). The quick preset writes
 //! `docs/reports/brittle-diagrams.md`, the paper preset brittle-paper-size.md, the contacts and
-//! contacts-low presets brittle-new-contacts.md and brittle-new-contacts-low.md; the smoke preset
+//! contacts-low presets brittle-new-contacts.md and brittle-new-contacts-low.md, the
+//! contacts-high, contacts-friction and contacts-mid-friction presets
+//! brittle-new-contacts-high.md, brittle-new-contacts-friction.md and
+//! brittle-new-contacts-mid-friction.md; the smoke preset
 //! (a seconds-long variant, run by `cargo test -p xtask`) only
 //! `target/repro/brittle-study/report.md`.
 //! `--variants KEY,...` runs only the named variants: their report goes to the output directory
@@ -179,6 +182,37 @@ const VARIANTS: &[Variant] = &[
         only: Some(&[0.4]),
     },
     Variant {
+        key: "base20mu03nc",
+        label: "base 20, μ_f = 0.3 (the reference code's), from rest, new contacts",
+        sets: &["engine.new_contacts=true"],
+        size: Some((20.0, 30.0)),
+        only: None,
+    },
+    Variant {
+        key: "base30mu03startnc",
+        label: "base 30, μ_f = 0.3, elastic start at 0.9, new contacts",
+        sets: &[
+            "loading.static_start_fraction=0.9",
+            "engine.new_contacts=true",
+        ],
+        size: Some((30.0, 45.0)),
+        only: Some(&[0.3]),
+    },
+    Variant {
+        key: "base20mu01nc",
+        label: "base 20, μ_f = 0.1, from rest, new contacts",
+        sets: &["engine.friction=0.1", "engine.new_contacts=true"],
+        size: Some((20.0, 30.0)),
+        only: Some(&[0.1, 0.3]),
+    },
+    Variant {
+        key: "base40mu01nc",
+        label: "base 40, μ_f = 0.1, from rest, new contacts",
+        sets: &["engine.friction=0.1", "engine.new_contacts=true"],
+        size: Some((40.0, 60.0)),
+        only: Some(&[0.4]),
+    },
+    Variant {
         key: "base20v05",
         label: "base 20, μ_f = 0, 0.5 m/s (the velocity check of the Fig. 10 subset)",
         sets: &["engine.friction=0", "loading.velocity_m_s=0.5"],
@@ -197,7 +231,7 @@ type Plan = (f64, f64, Vec<f64>, Vec<u64>, Vec<&'static Variant>);
 const PAPER_SIZE: [&str; 4] = ["base20mu0", PAPER_ONLY[0], PAPER_ONLY[1], PAPER_ONLY[2]];
 
 /// The variants only the paper or contacts presets run (the quick preset runs every other one).
-const PAPER_ONLY: [&str; 9] = [
+const PAPER_ONLY: [&str; 13] = [
     "base20mu0start",
     "base40mu0start",
     "base40mu03start",
@@ -207,6 +241,10 @@ const PAPER_ONLY: [&str; 9] = [
     "base30mu0startnc",
     "base40mu0nc",
     "base40mu03nc",
+    "base20mu03nc",
+    "base30mu03startnc",
+    "base20mu01nc",
+    "base40mu01nc",
 ];
 
 /// The contacts preset: the defaults at base 20 (from rest) and base 40 (with the start), each
@@ -233,6 +271,19 @@ const CONTACTS_LOW: [&str; 4] = [
 /// run), the reference code's friction once contacts form (at C = 0.4: a friction run to 8 %
 /// strain at 40 µm takes most of an hour), and strain enough for a slow fall.
 const CONTACTS_HIGH: [&str; 2] = ["base40mu0nc", "base40mu03nc"];
+
+/// The contacts-friction preset: the other half of the contacts-high question below 40 %.
+/// There μ_f = 0.3 with new contacts gives the quasi-viscous fall at C = 0.4; here the same
+/// friction runs at the contacts-low preset's sizes and porosities (base 20 at C = 0.1 and 0.3,
+/// base 30 from the start at C = 0.3), where the paper's diagrams drop sharply. One friction
+/// for both regimes needs both answers.
+const CONTACTS_FRICTION: [&str; 2] = ["base20mu03nc", "base30mu03startnc"];
+
+/// The contacts-mid-friction preset: μ_f = 0 gives the sharp drop below 40 % and mostly above,
+/// μ_f = 0.3 the slow fall on both sides (contacts-high, contacts-friction); a friction between
+/// them, on the same realisations where they exist (seed 2 of the base-20 rows, seeds 2 and 3
+/// of the 40 µm rows at C = 0.4), asks whether one value gives both regimes.
+const CONTACTS_MID_FRICTION: [&str; 2] = ["base20mu01nc", "base40mu01nc"];
 
 /// The variants whose keys are in `keys`, in the table's order.
 fn named(keys: &[&str]) -> Vec<&'static Variant> {
@@ -261,6 +312,20 @@ fn preset(name: &str) -> Result<Plan> {
             vec![2, 3],
             named(&CONTACTS_HIGH),
         )),
+        "contacts-friction" => Ok((
+            20.0,
+            30.0,
+            vec![0.1, 0.3],
+            vec![1, 2],
+            named(&CONTACTS_FRICTION),
+        )),
+        "contacts-mid-friction" => Ok((
+            20.0,
+            30.0,
+            vec![0.1, 0.3, 0.4],
+            vec![2, 3],
+            named(&CONTACTS_MID_FRICTION),
+        )),
         "smoke" => Ok((
             4.0,
             6.0,
@@ -274,7 +339,7 @@ fn preset(name: &str) -> Result<Plan> {
         )),
         other => {
             anyhow::bail!(
-                "--preset {other}: allowed values are \"quick\", \"paper\", \"contacts\", \"contacts-low\", \"contacts-high\", \"smoke\""
+                "--preset {other}: allowed values are \"quick\", \"paper\", \"contacts\", \"contacts-low\", \"contacts-high\", \"contacts-friction\", \"contacts-mid-friction\", \"smoke\""
             )
         }
     }
@@ -317,6 +382,8 @@ fn plotted(preset_name: &str) -> &'static [&'static str] {
         "contacts" => &["base40mu0start", "base40mu0startnc"],
         "contacts-low" => &["base20mu0", "base20mu0nc"],
         "contacts-high" => &["base40mu0nc", "base40mu03nc"],
+        "contacts-friction" => &["base20mu03nc"],
+        "contacts-mid-friction" => &["base20mu01nc"],
         _ => &["mu0", "before", "base20mu0"],
     }
 }
@@ -337,6 +404,8 @@ fn published_report(preset_name: &str) -> Option<&'static str> {
         "contacts" => Some("brittle-new-contacts.md"),
         "contacts-low" => Some("brittle-new-contacts-low.md"),
         "contacts-high" => Some("brittle-new-contacts-high.md"),
+        "contacts-friction" => Some("brittle-new-contacts-friction.md"),
+        "contacts-mid-friction" => Some("brittle-new-contacts-mid-friction.md"),
         _ => None,
     }
 }
@@ -452,6 +521,10 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
             "The post-peak branch with new contacts below 40 % porosity"
         } else if preset_name == "contacts-high" {
             "The post-peak branch with new contacts above 40 %: more seeds, friction, from rest"
+        } else if preset_name == "contacts-friction" {
+            "The post-peak branch with new contacts and friction below 40 %"
+        } else if preset_name == "contacts-mid-friction" {
+            "The post-peak branch with new contacts and a friction between 0 and 0.3"
         } else {
             "What shapes the post-peak branch"
         },
@@ -514,6 +587,34 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
              compression), to 8 % strain so that a slow fall is not cut. The question: is the slow fall of the \
              paper's quasi-viscous regime the rule above 40 % with these choices, or a property of \
              some realisations?\n"
+        )?;
+    }
+    if preset_name == "contacts-friction" {
+        writeln!(
+            md,
+            "The other half of docs/reports/brittle-new-contacts-high.md: there, with new contacts, \
+             the reference code's μ_f = 0.3 made both 40 µm diagrams at C = 0.4 fall slowly (the \
+             paper's quasi-viscous regime), where μ_f = 0 made most of them drop. Here the same \
+             friction and new contacts run where the paper's diagrams drop sharply (C ≤ 30 %), at \
+             the sizes and porosities of docs/reports/brittle-new-contacts-low.md, whose μ_f = 0 \
+             rows are the control: base 20 (the paper's size below 15 %) from rest at C = 0.1 \
+             and 0.3, base 30 (its size for 15–30 %) from the static solution at 0.9 of the \
+             predicted first break at C = 0.3. The question: does one friction give both \
+             regimes, a fall to half within 1 % strain here and the slow fall above 40 %?\n"
+        )?;
+    }
+    if preset_name == "contacts-mid-friction" {
+        writeln!(
+            md,
+            "With new contacts, μ_f = 0 gives the paper's sharp drop below 40 % \
+             (docs/reports/brittle-new-contacts-low.md) and mostly above it too \
+             (docs/reports/brittle-new-contacts-high.md), μ_f = 0.3 a slow fall on both sides \
+             (docs/reports/brittle-new-contacts-friction.md and the high-porosity report). Here a \
+             friction between them, μ_f = 0.1, runs on the same realisations where those reports \
+             have them: base 20 from rest at C = 0.1 and 0.3 (seed 2 as there, seed 3 new), \
+             base 40 from rest at C = 0.4 (seeds 2 and 3 as in the high-porosity report), to 6 % \
+             strain. The question: does one friction give both of the paper's regimes, the fall \
+             to half within 1 % strain below 40 % and the slow fall above?\n"
         )?;
     }
     let contacts_column = preset_name.starts_with("contacts");

@@ -393,7 +393,11 @@ choices have their own generated reports:
   [brittle-new-contacts-low.md](brittle-new-contacts-low.md): the same below 40 %, at 20 and
   30 µm, C = 0.1 and 0.3 (`--preset contacts-low`), and
   [brittle-new-contacts-high.md](brittle-new-contacts-high.md): above 40 % at 40 µm from rest,
-  two more seeds, μ_f = 0 and 0.3, to 8 % strain (`--preset contacts-high`).
+  two more seeds, μ_f = 0 and 0.3, to 8 % strain (`--preset contacts-high`), and
+  [brittle-new-contacts-friction.md](brittle-new-contacts-friction.md) and
+  [brittle-new-contacts-mid-friction.md](brittle-new-contacts-mid-friction.md): μ_f = 0.3 with
+  new contacts below 40 % and μ_f = 0.1 on both sides of it, whether one friction gives both of
+  the paper's regimes (`--preset contacts-friction`, `--preset contacts-mid-friction`).
 - [static-start.md](static-start.md): the elastic start of fracture runs against runs from
   rest: strength, strain at the peak, steps saved (`cargo xtask static-start-check`).
 
