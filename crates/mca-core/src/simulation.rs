@@ -738,10 +738,13 @@ mod tests {
         assert_eq!(differing(&a.stress, &stress), 0, "stress components differ");
     }
 
-    /// The pair stage's pair-ordered sums give the CSR gather's forces, torques, stresses and
-    /// trajectories bit for bit, through fracture and with new contacts appended to the pair
-    /// list: the same run with the blocks planned and without them (the gather of every
-    /// automaton over its pair list).
+    /// The pair stage's pair-ordered sums give the CSR gather's forces, torques, stresses,
+    /// trajectories and energies bit for bit, through fracture and with new contacts appended
+    /// to the pair list: the same run with the blocks planned and without them (the gather of
+    /// every automaton over its pair list). With the blocks, the run without new contacts takes
+    /// the fused pair stage and gather throughout (its rings wrap around many times in this
+    /// brick); the run with them takes it until the first contacts are appended, then the
+    /// separate stages with per-automaton sums.
     #[test]
     fn pair_ordered_sums_equal_the_csr_gather() {
         let sample = Sample::build(
@@ -771,6 +774,9 @@ mod tests {
             if !blocks {
                 sim.pair_blocks = 0;
                 sim.workspace = StepWorkspace::new(&sim.state, 0);
+            } else {
+                // short runs of the fused pass, so that its rings wrap around in this brick
+                sim.workspace = StepWorkspace::with_runs(&sim.state, threads, 8);
             }
             let bc = crate::boundary::UniaxialCompression {
                 velocity_m_s: 20.0,
@@ -794,6 +800,12 @@ mod tests {
             for threads in [1, 2, 3] {
                 let sim = run(threads, true, new_contacts);
                 assert!(!sim.workspace.blocks.is_empty());
+                assert_eq!(sim.workspace.fused(), !new_contacts);
+                if !new_contacts {
+                    let ring = sim.workspace.ring_len;
+                    let n = sim.state().n_automata();
+                    assert!(ring < n / threads, "ring {ring}, {n} automata");
+                }
                 let (a, b) = (&sim.state().automata, &reference.state().automata);
                 let at = format!("{threads} threads, new contacts {new_contacts}");
                 assert_eq!(differing(&a.position, &b.position), 0, "positions, {at}");
@@ -801,6 +813,17 @@ mod tests {
                 assert_eq!(differing(&a.torque, &b.torque), 0, "torques, {at}");
                 assert_eq!(differing(&a.stress, &b.stress), 0, "stresses, {at}");
                 assert_eq!(sim.broken_pairs(), reference.broken_pairs());
+                let (e, f) = (sim.energy(), reference.energy());
+                assert_eq!(
+                    e.kinetic_j.to_bits(),
+                    f.kinetic_j.to_bits(),
+                    "kinetic, {at}"
+                );
+                assert_eq!(
+                    e.internal_work_j.to_bits(),
+                    f.internal_work_j.to_bits(),
+                    "work, {at}"
+                );
             }
         }
     }

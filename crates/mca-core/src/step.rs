@@ -28,6 +28,11 @@
 //! in stage G. So each pair is visited once instead of three times (stage F and twice in the
 //! gather), with the same bits. The predictor passes C and E sum the same way. Pair lists in
 //! another order (hand-made ones) take the gather for every automaton.
+//! With the sample's pairs (none appended by the new-contact search), stages F and G run as one
+//! pass (`fused`): each block finishes the first half of stage G for its automata as soon as
+//! its pairs have passed them, so their sums live in a ring of about one layer of the brick
+//! per block instead of a per-automaton array, and the rest of G follows in one pass over the
+//! automata. The same bits again: the same terms in the same order, through the same code.
 //! The step allocates nothing: the stage scratch lives in a `StepWorkspace` the simulation
 //! allocates once, apart from the state that observers read.
 //!
@@ -46,6 +51,10 @@ use crate::state::{
     Automata, PairState, Pairs, State, add, cross, direction, dot, norm, scale, sub,
 };
 use crate::workspace::{Block, PairSums, StepWorkspace};
+
+mod fused;
+
+pub(crate) use fused::RUN_AUTOMATA;
 
 /// Pairs per parallel work item.
 const PAIR_CHUNK: usize = 1024;
@@ -196,10 +205,15 @@ pub(crate) fn step(
     let radius = *radius;
     // the buffers change meaning between stages (see `StepWorkspace`); each kernel names its
     // slices by what they hold in that stage
+    let fused = workspace.fused();
     let StepWorkspace {
         automaton_stress: [stress_a, stress_b],
         next_distance,
         sums,
+        ring,
+        ring_len,
+        run_automata,
+        work,
         blocks,
     } = workspace;
     // `dsm` holds the latest pass of the mean-stress increments, `spare` the other buffer
@@ -238,15 +252,37 @@ pub(crate) fn step(
         }
     }
     let t3 = Instant::now();
-    let summed = if blocks.is_empty() {
-        pair_update(automata, pairs, dsm, next_distance, k);
-        None
+    let t4 = if fused {
+        // stages F and G in one pass (`fused`)
+        let scratch = fused::FusedScratch {
+            blocks,
+            ring,
+            ring_len: *ring_len,
+            run_automata: *run_automata,
+            work,
+        };
+        fused::pairs_and_gather(
+            automata,
+            pairs,
+            dsm,
+            next_distance,
+            scratch,
+            k,
+            bc_end,
+            partials,
+        )
     } else {
-        pair_update_summed(automata, pairs, dsm, next_distance, sums, blocks, k);
-        Some((&sums[..], &blocks[..]))
+        let summed = if blocks.is_empty() {
+            pair_update(automata, pairs, dsm, next_distance, k);
+            None
+        } else {
+            pair_update_summed(automata, pairs, dsm, next_distance, sums, blocks, k);
+            Some((&sums[..], &blocks[..]))
+        };
+        let t4 = Instant::now();
+        gather_kick(automata, pairs, k, bc_end, partials, summed);
+        t4
     };
-    let t4 = Instant::now();
-    gather_kick(automata, pairs, k, bc_end, partials, summed);
     let t5 = Instant::now();
     // Δσm is spent: its buffer takes the fracture bounds
     let newly_broken = match k.fracture {
@@ -710,7 +746,13 @@ fn pair_update(
     next_distance: &[f64],
     k: &StepConstants,
 ) {
-    let (inputs, all) = pair_stage_views(a, p, mean_stress_increment, next_distance, k);
+    let (inputs, all) = pair_stage_views(
+        [&a.position, &a.reference_position, &a.angular_velocity],
+        p,
+        mean_stress_increment,
+        next_distance,
+        k,
+    );
     for_chunks(all, 0, &|p_off, chunk: PairSlices| {
         let range = (p_off, p_off + chunk.st.len());
         update_pairs(range, chunk, p_off, &inputs, |_| {});
@@ -736,15 +778,17 @@ where
     );
 }
 
-/// What stage F reads and writes of the pairs, split into the inputs it shares between workers
-/// and the arrays it updates.
+/// What stage F reads and writes, split into the inputs it shares between workers and the
+/// arrays of the pairs it updates; `ends` are the automata's positions, reference positions
+/// and angular velocities.
 fn pair_stage_views<'a>(
-    a: &'a Automata,
+    ends: [&'a [[f64; 3]]; 3],
     p: &'a mut Pairs,
     mean_stress_increment: &'a [f64],
     next_distance: &'a [f64],
     k: &'a StepConstants,
 ) -> (BlockInputs<'a>, PairSlices<'a>) {
+    let [position, xp, w] = ends;
     let Pairs {
         first,
         second,
@@ -766,9 +810,9 @@ fn pair_stage_views<'a>(
         area,
         next_distance,
         pair: PairInputs {
-            x: &a.position,
-            xp: &a.reference_position,
-            w: &a.angular_velocity,
+            x: position,
+            xp,
+            w,
             dsm: mean_stress_increment,
             sample_pairs: *sample_pairs,
             k,
@@ -988,9 +1032,16 @@ fn gather_kick(
         group,
         ..
     } = a;
-    let (position, mass, inertia, volume, group) =
-        (&*position, &*mass, &*inertia, &*volume, &*group);
-    let half = 0.5 * k.dt;
+    let fin = FinishInputs {
+        position,
+        mass,
+        inertia,
+        volume,
+        group,
+        half: 0.5 * k.dt,
+        bc,
+    };
+    let position = &*position;
     (
         force.par_chunks_mut(AUTOMATON_CHUNK),
         torque.par_chunks_mut(AUTOMATON_CHUNK),
@@ -1011,45 +1062,24 @@ fn gather_kick(
             let mut bad = u32::MAX;
             for m in 0..fo.len() {
                 let i = i0 + m;
-                let PairSums {
-                    force: f,
-                    torque: t,
-                    stress: s9,
-                } = match summed {
+                let sums_i = match summed {
                     Some((sums, blocks)) if !in_head(blocks, i) => sums[i],
                     _ => gather_sums(p, position, i),
                 };
-                let iv = 1.0 / volume[i];
-                let s6 = [
-                    s9[0] * iv,
-                    s9[4] * iv,
-                    s9[8] * iv,
-                    0.5 * (s9[5] + s9[7]) * iv,
-                    0.5 * (s9[2] + s9[6]) * iv,
-                    0.5 * (s9[1] + s9[3]) * iv,
-                ];
-                sg[m] = s6;
-                smp[m] = sm[m];
-                sm[m] = (s6[0] + s6[1] + s6[2]) / 3.0;
-                // work of the internal forces over the step (trapezoid): Δx = Δt v^(n+½)
-                work += half * (dot(v[m], add(fo[m], f)) + dot(w[m], add(to[m], t)));
-                fo[m] = f;
-                to[m] = t;
-                let mut vi = add(v[m], scale(f, half / mass[i]));
-                bc.apply(group[i], &mut vi);
-                let wi = add(w[m], scale(t, half / inertia[i]));
-                v[m] = vi;
-                w[m] = wi;
-                kinetic += 0.5 * (mass[i] * dot(vi, vi) + inertia[i] * dot(wi, wi));
-                // one test: a NaN or an infinity anywhere makes the sum non-finite (the products
-                // with 0.0 keep the magnitudes irrelevant and cannot overflow a finite value)
-                let x = position[i];
-                xr[m] = x;
-                let probe = (f[0] + f[1] + f[2] + t[0] + t[1] + t[2]) * 0.0
-                    + (vi[0] + vi[1] + vi[2] + wi[0] + wi[1] + wi[2]) * 0.0
-                    + (x[0] + x[1] + x[2]) * 0.0;
-                let finite = probe == 0.0;
-                if !finite && bad == u32::MAX {
+                let slot = AutomatonSlot {
+                    force: &mut fo[m],
+                    torque: &mut to[m],
+                    stress: &mut sg[m],
+                    mean_stress: &mut sm[m],
+                    mean_stress_prev: &mut smp[m],
+                    velocity: &mut v[m],
+                    angular_velocity: &mut w[m],
+                    reference_position: &mut xr[m],
+                };
+                let done = finish_automaton(i, &sums_i, slot, &fin);
+                work += done.work;
+                kinetic += done.kinetic;
+                if !done.finite() && bad == u32::MAX {
                     bad = i as u32;
                 }
             }
@@ -1059,6 +1089,163 @@ fn gather_kick(
                 first_non_finite: bad,
             };
         });
+}
+
+/// What finishing an automaton reads beside its own slots: the state's fixed arrays, the half
+/// step and the boundary velocities at t + Δt.
+struct FinishInputs<'a> {
+    position: &'a [[f64; 3]],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    volume: &'a [f64],
+    group: &'a [u8],
+    half: f64,
+    bc: &'a Prescribed,
+}
+
+/// The slots of one automaton that finishing it writes.
+struct AutomatonSlot<'a> {
+    force: &'a mut [f64; 3],
+    torque: &'a mut [f64; 3],
+    stress: &'a mut [f64; 6],
+    mean_stress: &'a mut f64,
+    mean_stress_prev: &'a mut f64,
+    velocity: &'a mut [f64; 3],
+    angular_velocity: &'a mut [f64; 3],
+    reference_position: &'a mut [f64; 3],
+}
+
+/// What finishing one automaton adds to its chunk's partial sums.
+#[derive(Clone, Copy)]
+struct Finished {
+    /// Its kinetic energy after the final kick.
+    kinetic: f64,
+    /// The work of its internal forces over the step.
+    work: f64,
+    /// 0 (of either sign) when its new force, torque, velocities and position are all finite,
+    /// NaN otherwise.
+    probe: f64,
+}
+
+impl Finished {
+    #[inline(always)]
+    fn finite(&self) -> bool {
+        self.probe == 0.0
+    }
+}
+
+/// Stage G for automaton `i` from the sums of its pairs: [`finish_translation`], then
+/// [`finish_rotation`] (the fused pass runs them apart, the second after every pair is done).
+#[inline(always)]
+fn finish_automaton(i: usize, sums: &PairSums, s: AutomatonSlot, c: &FinishInputs) -> Finished {
+    let AutomatonSlot {
+        force,
+        torque,
+        stress,
+        mean_stress,
+        mean_stress_prev,
+        velocity,
+        angular_velocity,
+        reference_position,
+    } = s;
+    let translation = TranslationSlot {
+        force,
+        torque,
+        stress,
+        mean_stress,
+        mean_stress_prev,
+        velocity,
+    };
+    let work = finish_translation(i, sums, translation, *angular_velocity, c);
+    let mut done = finish_rotation(
+        i,
+        angular_velocity,
+        reference_position,
+        (*force, *torque, *velocity),
+        c,
+    );
+    done.work = work;
+    done
+}
+
+/// The slots of one automaton that [`finish_translation`] writes.
+struct TranslationSlot<'a> {
+    force: &'a mut [f64; 3],
+    torque: &'a mut [f64; 3],
+    stress: &'a mut [f64; 6],
+    mean_stress: &'a mut f64,
+    mean_stress_prev: &'a mut f64,
+    velocity: &'a mut [f64; 3],
+}
+
+/// The first half of stage G for automaton `i`: σ_i and σm_i from the sums of its pairs (the
+/// previous σm kept), the new force and torque, the final kick of the velocity and the
+/// boundary velocities; returns the work of the internal forces over the step, with `w` the
+/// angular velocity at the half step. It writes nothing that the pair stage reads.
+#[inline(always)]
+fn finish_translation(
+    i: usize,
+    sums: &PairSums,
+    s: TranslationSlot,
+    w: [f64; 3],
+    c: &FinishInputs,
+) -> f64 {
+    let PairSums {
+        force: f,
+        torque: t,
+        stress: s9,
+    } = *sums;
+    let half = c.half;
+    let iv = 1.0 / c.volume[i];
+    let s6 = [
+        s9[0] * iv,
+        s9[4] * iv,
+        s9[8] * iv,
+        0.5 * (s9[5] + s9[7]) * iv,
+        0.5 * (s9[2] + s9[6]) * iv,
+        0.5 * (s9[1] + s9[3]) * iv,
+    ];
+    *s.stress = s6;
+    *s.mean_stress_prev = *s.mean_stress;
+    *s.mean_stress = (s6[0] + s6[1] + s6[2]) / 3.0;
+    let v = *s.velocity;
+    // work of the internal forces over the step (trapezoid): Δx = Δt v^(n+½)
+    let work = half * (dot(v, add(*s.force, f)) + dot(w, add(*s.torque, t)));
+    *s.force = f;
+    *s.torque = t;
+    let mut vi = add(v, scale(f, half / c.mass[i]));
+    c.bc.apply(c.group[i], &mut vi);
+    *s.velocity = vi;
+    work
+}
+
+/// The second half of stage G for automaton `i`, after [`finish_translation`] gave it the new
+/// force f, torque t and velocity v: the final kick of the angular velocity, the kinetic
+/// energy, and the position as the reference of the next step's directions (both of which the
+/// pair stage reads).
+#[inline(always)]
+fn finish_rotation(
+    i: usize,
+    w: &mut [f64; 3],
+    reference_position: &mut [f64; 3],
+    (f, t, vi): ([f64; 3], [f64; 3], [f64; 3]),
+    c: &FinishInputs,
+) -> Finished {
+    let wi = add(*w, scale(t, c.half / c.inertia[i]));
+    *w = wi;
+    let kinetic = 0.5 * (c.mass[i] * dot(vi, vi) + c.inertia[i] * dot(wi, wi));
+    // one test: a NaN or an infinity anywhere makes the sum non-finite (the products with 0.0
+    // keep the magnitudes irrelevant and cannot overflow a finite value)
+    let x = c.position[i];
+    *reference_position = x;
+    let probe = (f[0] + f[1] + f[2] + t[0] + t[1] + t[2]) * 0.0
+        + (vi[0] + vi[1] + vi[2] + wi[0] + wi[1] + wi[2]) * 0.0
+        + (x[0] + x[1] + x[2]) * 0.0;
+    Finished {
+        kinetic,
+        work: 0.0,
+        probe,
+    }
 }
 
 /// Whether automaton `i` lies in the head of its block (its sums are gathered by stage G).
@@ -1206,7 +1393,13 @@ fn pair_update_summed(
     k: &StepConstants,
 ) {
     let sample_pairs = p.sample_pairs;
-    let (inputs, all) = pair_stage_views(a, p, mean_stress_increment, next_distance, k);
+    let (inputs, all) = pair_stage_views(
+        [&a.position, &a.reference_position, &a.angular_velocity],
+        p,
+        mean_stress_increment,
+        next_distance,
+        k,
+    );
     let (sample, appended) = all.split(sample_pairs);
     run_blocks(blocks, sample, &mut *sums, 0, 0, &inputs);
     let n_appended = appended.st.len();

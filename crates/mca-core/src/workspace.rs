@@ -31,9 +31,23 @@ pub(crate) struct StepWorkspace {
     /// second square root).
     pub next_distance: Vec<f64>,
     /// Per automaton, stage F to stage G: the force, torque and stress sums of its pairs, added
-    /// by the pair stage in ascending pair order as it finishes each pair (empty when `blocks`
-    /// is).
+    /// by the pair stage in ascending pair order as it finishes each pair. Only while the
+    /// new-contact search has appended pairs (empty otherwise: the fused pass below needs no
+    /// per-automaton sums).
     pub sums: Vec<PairSums>,
+    /// The fused pair stage (stages F and G in one pass, `step::fused`, when `blocks` is not
+    /// empty and no pair is appended): per block, a ring of `ring_len` sums indexed by the
+    /// automaton id modulo `ring_len`, a power of two above `RUN_AUTOMATA` plus the largest
+    /// `second − first` of a pair, so that the automata whose sums are open at the same time
+    /// (from the first `first` of a run of pairs to the farthest `second` the run reaches)
+    /// never share a slot.
+    pub ring: Vec<PairSums>,
+    pub ring_len: usize,
+    /// The `first`s of one run of pairs of the fused pass (see `step::RUN_AUTOMATA`).
+    pub run_automata: usize,
+    /// Per automaton, the work of its internal forces over the step, from the fused pass to the
+    /// energy sums (empty without the fused pass).
+    pub work: Vec<f64>,
     /// The blocks of stage F's pair-ordered sums over the sample's pairs; empty when those are
     /// not sorted by `first` with `first < second` (hand-made pair lists): then stage G gathers
     /// every automaton's sums itself. Pairs the new-contact search appended (after the sample's,
@@ -111,6 +125,12 @@ pub(crate) fn plan_blocks(
 impl StepWorkspace {
     /// The workspace of `state`'s arrays, its pair-ordered sums planned for `threads` workers.
     pub fn new(state: &State, threads: usize) -> StepWorkspace {
+        StepWorkspace::with_runs(state, threads, crate::step::RUN_AUTOMATA)
+    }
+
+    /// [`StepWorkspace::new`] with runs of `run_automata` `first`s in the fused pass (the
+    /// tests take short runs, so that small samples wrap their rings around).
+    pub fn with_runs(state: &State, threads: usize, run_automata: usize) -> StepWorkspace {
         let (n_automata, n_pairs) = (state.n_automata(), state.n_pairs());
         let sample_pairs = state.pairs.sample_pairs;
         let blocks = plan_blocks(
@@ -119,28 +139,56 @@ impl StepWorkspace {
             n_automata,
             threads,
         );
+        let appended = sample_pairs < n_pairs;
+        let fused = !blocks.is_empty() && !appended;
+        let ring_len = if fused {
+            let reach = state.pairs.first[..sample_pairs]
+                .iter()
+                .zip(&state.pairs.second[..sample_pairs])
+                .map(|(&i, &j)| (j - i) as usize)
+                .max()
+                .unwrap_or(0);
+            (reach + run_automata + 1).next_power_of_two()
+        } else {
+            0
+        };
         StepWorkspace {
             automaton_stress: [vec![0.0; n_automata], vec![0.0; n_automata]],
             next_distance: vec![0.0; n_pairs],
-            sums: if blocks.is_empty() {
-                Vec::new()
-            } else {
+            sums: if !blocks.is_empty() && appended {
                 vec![PairSums::default(); n_automata]
+            } else {
+                Vec::new()
+            },
+            ring: vec![PairSums::default(); if fused { blocks.len() * ring_len } else { 0 }],
+            ring_len,
+            run_automata,
+            work: if fused {
+                vec![0.0; n_automata]
+            } else {
+                Vec::new()
             },
             blocks,
         }
     }
 
     /// Memory held by the workspace, in bytes (capacities of every array but the block plan,
-    /// whose few entries per worker would make the figure depend on the thread count).
+    /// whose few entries per worker would make the figure depend on the thread count; the
+    /// rings, about one layer of the brick per worker, are counted).
     pub fn memory_bytes(&self) -> usize {
         self.automaton_stress
             .iter()
             .map(|v| v.capacity() * 8)
             .sum::<usize>()
             + self.next_distance.capacity() * 8
-            + self.sums.capacity() * std::mem::size_of::<PairSums>()
+            + (self.sums.capacity() + self.ring.capacity()) * std::mem::size_of::<PairSums>()
+            + self.work.capacity() * 8
             + std::mem::size_of_val(self)
+    }
+
+    /// Whether the step runs stages F and G as one fused pass (`step::fused`).
+    pub fn fused(&self) -> bool {
+        !self.ring.is_empty()
     }
 }
 
