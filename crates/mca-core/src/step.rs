@@ -213,7 +213,6 @@ pub(crate) fn step(
         ring,
         ring_len,
         run_automata,
-        work,
         blocks,
     } = workspace;
     // `dsm` holds the latest pass of the mean-stress increments, `spare` the other buffer
@@ -253,13 +252,13 @@ pub(crate) fn step(
     }
     let t3 = Instant::now();
     let t4 = if fused {
-        // stages F and G in one pass (`fused`)
+        // stages F and G in one pass (`fused`); the spare Δσm buffer takes the works
         let scratch = fused::FusedScratch {
             blocks,
             ring,
             ring_len: *ring_len,
             run_automata: *run_automata,
-            work,
+            work: spare,
         };
         fused::pairs_and_gather(
             automata,

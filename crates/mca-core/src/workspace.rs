@@ -23,7 +23,8 @@ pub(crate) struct StepWorkspace {
     /// Two stresses per automaton (Pa), the mean-stress increments Δσm_i of the predictor in
     /// turn: the pass that is read (by every pair of the automaton, so it cannot be overwritten
     /// while it is read) and the pass that is written (stage E writes one while it reads the
-    /// other, then they swap). Stage F reads the last pass written. Stage H reuses one of them
+    /// other, then they swap). Stage F reads the last pass written; the fused stages F and G
+    /// keep each automaton's work over the step in the other one. Stage H reuses one of them
     /// for the equivalent stress σ_eq(σ_i) under the fracture criterion, the upper bound of the
     /// pair values.
     pub automaton_stress: [Vec<f64>; 2],
@@ -45,9 +46,6 @@ pub(crate) struct StepWorkspace {
     pub ring_len: usize,
     /// The `first`s of one run of pairs of the fused pass (see `step::RUN_AUTOMATA`).
     pub run_automata: usize,
-    /// Per automaton, the work of its internal forces over the step, from the fused pass to the
-    /// energy sums (empty without the fused pass).
-    pub work: Vec<f64>,
     /// The blocks of stage F's pair-ordered sums over the sample's pairs; empty when those are
     /// not sorted by `first` with `first < second` (hand-made pair lists): then stage G gathers
     /// every automaton's sums itself. Pairs the new-contact search appended (after the sample's,
@@ -163,11 +161,6 @@ impl StepWorkspace {
             ring: vec![PairSums::default(); if fused { blocks.len() * ring_len } else { 0 }],
             ring_len,
             run_automata,
-            work: if fused {
-                vec![0.0; n_automata]
-            } else {
-                Vec::new()
-            },
             blocks,
         }
     }
@@ -182,7 +175,6 @@ impl StepWorkspace {
             .sum::<usize>()
             + self.next_distance.capacity() * 8
             + (self.sums.capacity() + self.ring.capacity()) * std::mem::size_of::<PairSums>()
-            + self.work.capacity() * 8
             + std::mem::size_of_val(self)
     }
 
