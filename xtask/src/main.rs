@@ -368,8 +368,11 @@ choices have their own generated reports:
   static solver; `cargo xtask reproduce-fig7 --preset paper`), the representative sizes under
   two readings of the paper's criterion and the size convergence of the mean at C = 0.1, 0.25,
   0.3, 0.5.
-- [fig10-subset.md](fig10-subset.md): Fig. 10 at the paper's sizes for C = 0–30 % (explicit
-  dynamics to fracture; `cargo xtask reproduce-fig10 --preset subset`).
+- [fig10-paper.md](fig10-paper.md): Fig. 10 at the paper's protocol (14 porosities × 5 seeds
+  at 20–40 µm, explicit dynamics to fracture; `cargo xtask reproduce-fig10 --preset paper`),
+  with the points beside the paper's Eq. 15, the local slope and the pore clusters;
+  [fig10-subset.md](fig10-subset.md): the same scene for C = 0–30 % only (`--preset
+  subset`).
 - [fig8-paper.md](fig8-paper.md): Fig. 8 at the paper's sizes, one diagram per porosity
   0–50 %, with new contacts (`cargo xtask reproduce-fig8 --preset paper`).
 - [rotation-law.md](rotation-law.md): the relative-rotation law of the paper's Eq. 14 against
@@ -405,7 +408,7 @@ The whole Fig. 10 protocol (`--preset paper`: 14 porosities × 5 seeds at 20–4
 dynamics at 2 m/s with the elastic start) takes hours on two cores; it resumes after an
 interruption without redoing finished runs, and `cargo xtask sweep-cost` reports what it has
 cost and what is left: [fig10-paper-cost.md](fig10-paper-cost.md), measured runs and an
-extrapolation of the rest, marked as such.
+extrapolation of the rest, marked as such (all measured once the sweep is complete).
 ";
 
 fn porosity(spec: &porosity_figure::FigureSpec, a: ReproArgs) -> Result<()> {
