@@ -6,9 +6,10 @@
 //! its head) has received all of its pair terms: those as `first` came earlier in its own run
 //! of pairs, those as `second` from pairs whose `first` is smaller still. The first half of
 //! such an automaton's stage G ([`finish_translation`]: σ_i, σm_i, the new force and torque,
-//! the kick of the velocity and the work) runs there and then, so its sums only have to live
-//! from its first pair term to that point: they sit in a ring of about one layer of the brick
-//! per block instead of an array over all automata (120 B per automaton less). The second half
+//! the kick of the velocity and the work) runs at the end of the run of [`RUN_AUTOMATA`]
+//! `first`s whose pairs passed it, so its sums only have to live from its first pair term to
+//! that point: they sit in a ring of about one layer of the brick per block instead of an
+//! array over all automata (120 B per automaton less). The second half
 //! ([`finish_rotation`]: the kick of the angular velocity, the reference position, the kinetic
 //! energy), which writes what the pair stage reads, runs after every block is done, in the pass
 //! that also finishes the head automata (gathered over their pair lists) and adds up the
