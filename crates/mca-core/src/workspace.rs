@@ -165,16 +165,17 @@ impl StepWorkspace {
         }
     }
 
-    /// Memory held by the workspace, in bytes (capacities of every array but the block plan,
-    /// whose few entries per worker would make the figure depend on the thread count; the
-    /// rings, about one layer of the brick per worker, are counted).
+    /// Memory held by the workspace, in bytes (capacities of every array but the per-worker
+    /// ones: the block plan, a few entries per worker, and the fused pass's rings, about one
+    /// layer of the brick per worker; counting them would make the figure, which summaries of
+    /// runs at different thread counts compare, depend on the thread count).
     pub fn memory_bytes(&self) -> usize {
         self.automaton_stress
             .iter()
             .map(|v| v.capacity() * 8)
             .sum::<usize>()
             + self.next_distance.capacity() * 8
-            + (self.sums.capacity() + self.ring.capacity()) * std::mem::size_of::<PairSums>()
+            + self.sums.capacity() * std::mem::size_of::<PairSums>()
             + std::mem::size_of_val(self)
     }
 
