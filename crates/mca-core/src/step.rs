@@ -273,10 +273,10 @@ pub(crate) fn step(
     } else {
         let summed = if blocks.is_empty() {
             pair_update(automata, pairs, dsm, next_distance, k);
-            None
+            GatherFrom::PairLists
         } else {
             pair_update_summed(automata, pairs, dsm, next_distance, sums, blocks, k);
-            Some((&sums[..], &blocks[..]))
+            GatherFrom::Sums(sums, blocks)
         };
         let t4 = Instant::now();
         gather_kick(automata, pairs, k, bc_end, partials, summed);
@@ -1004,16 +1004,34 @@ fn update_pair(
     (n, q_ij)
 }
 
-/// Stage G: gathers F_i, M_i and σ_i over each automaton's pairs in ascending order, the work of
-/// the internal forces over the step, then the final kick and the boundary velocities; the
-/// positions become the reference of the next step's directions.
+/// Where stage G takes each automaton's pair sums from.
+#[derive(Clone, Copy)]
+enum GatherFrom<'a> {
+    /// Its pair list, for every automaton (the CSR gather).
+    PairLists,
+    /// The pair stage's sums, except for the block heads (gathered over their pair lists).
+    Sums(&'a [PairSums], &'a [Block]),
+    /// The fused pass, which has already run [`finish_translation`] for every automaton but
+    /// the block heads, leaving its work in `work`: those get [`finish_rotation`] only, the
+    /// heads the whole of stage G from their pair lists.
+    Translated {
+        blocks: &'a [Block],
+        work: &'a [f64],
+    },
+}
+
+/// Stage G: gathers F_i, M_i and σ_i over each automaton's pairs in ascending order (or takes
+/// them from where `from` says), the work of the internal forces over the step, then the
+/// final kick and the boundary velocities; the positions become the reference of the next
+/// step's directions. The energies are summed per chunk of `AUTOMATON_CHUNK` automata in
+/// ascending order, whatever `from` is.
 fn gather_kick(
     a: &mut Automata,
     p: &Pairs,
     k: &StepConstants,
     bc: &Prescribed,
     partials: &mut [Partial],
-    summed: Option<(&[PairSums], &[Block])>,
+    from: GatherFrom,
 ) {
     let Automata {
         position,
@@ -1061,21 +1079,33 @@ fn gather_kick(
             let mut bad = u32::MAX;
             for m in 0..fo.len() {
                 let i = i0 + m;
-                let sums_i = match summed {
-                    Some((sums, blocks)) if !in_head(blocks, i) => sums[i],
-                    _ => gather_sums(p, position, i),
+                let done = match from {
+                    GatherFrom::Translated { blocks, work } if !in_head(blocks, i) => {
+                        let mut done =
+                            finish_rotation(i, &mut w[m], &mut xr[m], (fo[m], to[m], v[m]), &fin);
+                        done.work = work[i];
+                        done
+                    }
+                    _ => {
+                        let sums_i = match from {
+                            GatherFrom::Sums(sums, blocks) if !in_head(blocks, i) => sums[i],
+                            _ => gather_sums(p, position, i),
+                        };
+                        let slot = AutomatonSlot {
+                            translation: TranslationSlot {
+                                force: &mut fo[m],
+                                torque: &mut to[m],
+                                stress: &mut sg[m],
+                                mean_stress: &mut sm[m],
+                                mean_stress_prev: &mut smp[m],
+                                velocity: &mut v[m],
+                            },
+                            angular_velocity: &mut w[m],
+                            reference_position: &mut xr[m],
+                        };
+                        finish_automaton(i, &sums_i, slot, &fin)
+                    }
                 };
-                let slot = AutomatonSlot {
-                    force: &mut fo[m],
-                    torque: &mut to[m],
-                    stress: &mut sg[m],
-                    mean_stress: &mut sm[m],
-                    mean_stress_prev: &mut smp[m],
-                    velocity: &mut v[m],
-                    angular_velocity: &mut w[m],
-                    reference_position: &mut xr[m],
-                };
-                let done = finish_automaton(i, &sums_i, slot, &fin);
                 work += done.work;
                 kinetic += done.kinetic;
                 if !done.finite() && bad == u32::MAX {
@@ -1102,14 +1132,10 @@ struct FinishInputs<'a> {
     bc: &'a Prescribed,
 }
 
-/// The slots of one automaton that finishing it writes.
+/// The slots of one automaton that finishing it writes: those of [`finish_translation`], and
+/// the two [`finish_rotation`] writes.
 struct AutomatonSlot<'a> {
-    force: &'a mut [f64; 3],
-    torque: &'a mut [f64; 3],
-    stress: &'a mut [f64; 6],
-    mean_stress: &'a mut f64,
-    mean_stress_prev: &'a mut f64,
-    velocity: &'a mut [f64; 3],
+    translation: TranslationSlot<'a>,
     angular_velocity: &'a mut [f64; 3],
     reference_position: &'a mut [f64; 3],
 }
@@ -1138,34 +1164,19 @@ impl Finished {
 #[inline(always)]
 fn finish_automaton(i: usize, sums: &PairSums, s: AutomatonSlot, c: &FinishInputs) -> Finished {
     let AutomatonSlot {
-        force,
-        torque,
-        stress,
-        mean_stress,
-        mean_stress_prev,
-        velocity,
+        translation,
         angular_velocity,
         reference_position,
     } = s;
-    let translation = TranslationSlot {
-        force,
-        torque,
-        stress,
-        mean_stress,
-        mean_stress_prev,
-        velocity,
-    };
-    let work = finish_translation(i, sums, translation, *angular_velocity, c);
-    let mut done = finish_rotation(
-        i,
-        angular_velocity,
-        reference_position,
-        (*force, *torque, *velocity),
-        c,
-    );
+    let (work, kicked) = finish_translation(i, sums, translation, *angular_velocity, c);
+    let mut done = finish_rotation(i, angular_velocity, reference_position, kicked, c);
     done.work = work;
     done
 }
+
+/// The new force, torque and velocity of an automaton, from [`finish_translation`] to
+/// [`finish_rotation`].
+type Kicked = ([f64; 3], [f64; 3], [f64; 3]);
 
 /// The slots of one automaton that [`finish_translation`] writes.
 struct TranslationSlot<'a> {
@@ -1180,7 +1191,8 @@ struct TranslationSlot<'a> {
 /// The first half of stage G for automaton `i`: σ_i and σm_i from the sums of its pairs (the
 /// previous σm kept), the new force and torque, the final kick of the velocity and the
 /// boundary velocities; returns the work of the internal forces over the step, with `w` the
-/// angular velocity at the half step. It writes nothing that the pair stage reads.
+/// angular velocity at the half step, and the new force, torque and velocity (what
+/// [`finish_rotation`] takes). It writes nothing that the pair stage reads.
 #[inline(always)]
 fn finish_translation(
     i: usize,
@@ -1188,7 +1200,7 @@ fn finish_translation(
     s: TranslationSlot,
     w: [f64; 3],
     c: &FinishInputs,
-) -> f64 {
+) -> (f64, Kicked) {
     let PairSums {
         force: f,
         torque: t,
@@ -1215,7 +1227,7 @@ fn finish_translation(
     let mut vi = add(v, scale(f, half / c.mass[i]));
     c.bc.apply(c.group[i], &mut vi);
     *s.velocity = vi;
-    work
+    (work, (f, t, vi))
 }
 
 /// The second half of stage G for automaton `i`, after [`finish_translation`] gave it the new
@@ -1227,7 +1239,7 @@ fn finish_rotation(
     i: usize,
     w: &mut [f64; 3],
     reference_position: &mut [f64; 3],
-    (f, t, vi): ([f64; 3], [f64; 3], [f64; 3]),
+    (f, t, vi): Kicked,
     c: &FinishInputs,
 ) -> Finished {
     let wi = add(*w, scale(t, c.half / c.inertia[i]));
@@ -1604,7 +1616,7 @@ pub(crate) fn refresh_forces(state: &mut State, k: &StepConstants, partials: &mu
         &at_rest,
         &Prescribed::default(),
         partials,
-        None,
+        GatherFrom::PairLists,
     );
     automata
         .mean_stress_prev

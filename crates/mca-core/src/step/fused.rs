@@ -10,21 +10,19 @@
 //! `first`s whose pairs passed it, so its sums only have to live from its first pair term to
 //! that point: they sit in a ring of about one layer of the brick per block instead of an
 //! array over all automata (120 B per automaton less). The second half
-//! ([`finish_rotation`]: the kick of the angular velocity, the reference position, the kinetic
-//! energy), which writes what the pair stage reads, runs after every block is done, in the pass
-//! that also finishes the head automata (gathered over their pair lists) and adds up the
-//! energies in fixed chunks of automata, in the order stage G adds them. The terms arrive in
-//! the same ascending pair order and the finish is the same code, so the bits are those of the
-//! separate stages.
+//! ([`finish_rotation`](super::finish_rotation): the kick of the angular velocity, the
+//! reference position, the kinetic energy), which writes what the pair stage reads, runs after
+//! every block is done, in stage G's own pass (`gather_kick`), which also finishes the head
+//! automata from their pair lists and adds up the energies in fixed chunks of automata. The
+//! terms arrive in the same ascending pair order and the finish is the same code, so the bits
+//! are those of the separate stages.
 
 use std::time::Instant;
 
-use rayon::prelude::*;
-
 use super::{
-    AUTOMATON_CHUNK, AutomatonSlot, BlockInputs, FinishInputs, PairSlices, Partial, StepConstants,
-    TranslationSlot, UpdatedPair, add_terms, finish_automaton, finish_rotation, finish_translation,
-    force_of, gather_sums, in_head, pair_stage_views, update_pairs,
+    BlockInputs, FinishInputs, GatherFrom, PairSlices, Partial, StepConstants, TranslationSlot,
+    UpdatedPair, add_terms, finish_translation, force_of, gather_kick, pair_stage_views,
+    update_pairs,
 };
 use crate::boundary::Prescribed;
 use crate::state::{Automata, Pairs, cross, scale};
@@ -48,7 +46,7 @@ pub(super) struct FusedScratch<'a> {
 }
 
 /// Stages F and G fused: the pair laws of every pair, the finish of every automaton, and the
-/// energy partial sums (one per chunk of `AUTOMATON_CHUNK` automata, as stage G leaves them).
+/// energy partial sums (one per chunk of automata, as stage G leaves them).
 /// Returns when the blocks were done (the rest, the heads and the energy sums, is stage G's
 /// share of the time).
 #[allow(clippy::too_many_arguments)]
@@ -126,97 +124,13 @@ pub(super) fn pairs_and_gather(
         );
     }
     let blocks_done = Instant::now();
-    finish_rotations(a, p, blocks, work, k, bc, partials);
-    blocks_done
-}
-
-/// The rest of stage G after the blocks: the head automata finished from their pair lists,
-/// the other automata's [`finish_rotation`], and the energy partial sums per chunk.
-fn finish_rotations(
-    a: &mut Automata,
-    p: &Pairs,
-    blocks: &[Block],
-    work: &[f64],
-    k: &StepConstants,
-    bc: &Prescribed,
-    partials: &mut [Partial],
-) {
-    let Automata {
-        position,
-        reference_position,
-        velocity,
-        angular_velocity,
-        force,
-        torque,
-        mass,
-        inertia,
-        volume,
-        stress,
-        mean_stress,
-        mean_stress_prev,
-        group,
-        ..
-    } = a;
-    let fin = FinishInputs {
-        position,
-        mass,
-        inertia,
-        volume,
-        group,
-        half: 0.5 * k.dt,
-        bc,
+    // the rest of stage G: the heads from their pair lists, the others' rotation half
+    let from = GatherFrom::Translated {
+        blocks,
+        work: &*work,
     };
-    (
-        force.par_chunks_mut(AUTOMATON_CHUNK),
-        torque.par_chunks_mut(AUTOMATON_CHUNK),
-        stress.par_chunks_mut(AUTOMATON_CHUNK),
-        mean_stress.par_chunks_mut(AUTOMATON_CHUNK),
-        mean_stress_prev.par_chunks_mut(AUTOMATON_CHUNK),
-        velocity.par_chunks_mut(AUTOMATON_CHUNK),
-        angular_velocity.par_chunks_mut(AUTOMATON_CHUNK),
-        reference_position.par_chunks_mut(AUTOMATON_CHUNK),
-        work.par_chunks(AUTOMATON_CHUNK),
-        partials.par_iter_mut(),
-    )
-        .into_par_iter()
-        .enumerate()
-        .for_each(|(c, (fo, to, sg, sm, smp, v, w, xr, wk, part))| {
-            let i0 = c * AUTOMATON_CHUNK;
-            let (mut kinetic, mut work) = (0.0, 0.0);
-            let mut bad = u32::MAX;
-            for m in 0..fo.len() {
-                let i = i0 + m;
-                let done = if in_head(blocks, i) {
-                    let sums = gather_sums(p, fin.position, i);
-                    let slot = AutomatonSlot {
-                        force: &mut fo[m],
-                        torque: &mut to[m],
-                        stress: &mut sg[m],
-                        mean_stress: &mut sm[m],
-                        mean_stress_prev: &mut smp[m],
-                        velocity: &mut v[m],
-                        angular_velocity: &mut w[m],
-                        reference_position: &mut xr[m],
-                    };
-                    finish_automaton(i, &sums, slot, &fin)
-                } else {
-                    let mut done =
-                        finish_rotation(i, &mut w[m], &mut xr[m], (fo[m], to[m], v[m]), &fin);
-                    done.work = wk[m];
-                    done
-                };
-                work += done.work;
-                kinetic += done.kinetic;
-                if !done.finite() && bad == u32::MAX {
-                    bad = i as u32;
-                }
-            }
-            *part = Partial {
-                kinetic,
-                work,
-                first_non_finite: bad,
-            };
-        });
+    gather_kick(a, p, k, bc, partials, from);
+    blocks_done
 }
 
 /// The automaton arrays the blocks write, over a run of blocks' automata.
@@ -275,7 +189,7 @@ impl<'a> OwnSlices<'a> {
             mean_stress_prev: &mut self.smp[m],
             velocity: &mut self.v[m],
         };
-        self.work[m] = finish_translation(i, sums, slot, w, fin);
+        self.work[m] = finish_translation(i, sums, slot, w, fin).0;
     }
 }
 
