@@ -54,7 +54,7 @@ pub(crate) struct StepWorkspace {
 }
 
 /// The sums stage F adds for one automaton: F_i, M_i and the nine products q n ⊗ F of σ_i.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct PairSums {
     pub force: [f64; 3],
     pub torque: [f64; 3],

@@ -258,7 +258,9 @@ fn fused_block(
     } = parts;
     // the parts of a single block start at its first pair and automaton
     debug_assert_eq!((p_off, a_off), (b.pairs.0, b.lo));
-    ring.fill(PairSums::default());
+    // every slot this block writes belongs to an automaton it owns, and finishing one takes
+    // its slot back to zero, so the ring is zero between steps (zeroed when it is allocated)
+    debug_assert!(ring.iter().all(|s| *s == PairSums::default()));
     let mask = ring.len() - 1;
     let owned = b.head_end..b.hi;
     let first = inputs.first;
