@@ -21,6 +21,7 @@
 
 use rayon::prelude::*;
 
+use crate::error::CoreError;
 use crate::state::{Pairs, State, sub};
 
 /// The skin of the search as a fraction of the automaton diameter d. A thin skin makes each
@@ -46,14 +47,14 @@ pub struct ContactSearch {
 
 impl ContactSearch {
     /// Runs the first search on `state` and keeps its positions.
-    pub(crate) fn start(state: &mut State) -> ContactSearch {
+    pub(crate) fn start(state: &mut State) -> Result<ContactSearch, CoreError> {
         let mut search = ContactSearch {
             reference: Vec::new(),
             searches: 0,
             pairs_added: 0,
         };
-        search.run(state);
-        search
+        search.run(state)?;
+        Ok(search)
     }
 
     /// Whether an automaton has moved by more than half the skin since the last search.
@@ -72,18 +73,18 @@ impl ContactSearch {
     }
 
     /// Lists the unlisted pairs within the cutoff as open pairs; returns how many were added.
-    pub(crate) fn run(&mut self, state: &mut State) -> usize {
+    pub(crate) fn run(&mut self, state: &mut State) -> Result<usize, CoreError> {
         let d = 2.0 * state.radius;
         let cutoff = d * (1.0 + SKIN_FRACTION);
         let found = unlisted_pairs_within(&state.automata.position, &state.pairs, cutoff);
         let area = state.contact_area0;
         state
             .pairs
-            .append_unlinked(&found, &state.automata.position, d, area);
+            .append_unlinked(&found, &state.automata.position, d, area)?;
         self.reference.clone_from(&state.automata.position);
         self.searches += 1;
         self.pairs_added += found.len();
-        found.len()
+        Ok(found.len())
     }
 }
 

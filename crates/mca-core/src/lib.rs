@@ -70,6 +70,7 @@ pub mod fracture;
 pub mod law;
 pub mod material;
 pub mod observe;
+pub mod palette;
 pub mod quasistatic;
 pub mod simulation;
 pub mod state;

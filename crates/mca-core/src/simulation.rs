@@ -324,11 +324,16 @@ impl Simulation {
             params.numerics.dt_s,
         )?;
         let mut state = State::new(sample, material, params.model.surface_rule)?;
+        if params.numerics.predictor == Predictor::Lagged {
+            // σm^(n−1), which only this predictor reads
+            state.automata.mean_stress_prev = state.automata.mean_stress.clone();
+        }
         let pool = thread_pool(params.numerics.threads)?;
         let contact_search = params
             .model
             .new_contacts
-            .then(|| pool.install(|| ContactSearch::start(&mut state)));
+            .then(|| pool.install(|| ContactSearch::start(&mut state)))
+            .transpose()?;
         let constants = StepConstants::new(
             material,
             state.radius,
@@ -420,13 +425,13 @@ impl Simulation {
                 automaton: a,
             });
         }
-        self.search_contacts_if_due();
+        self.search_contacts_if_due()?;
         Ok(())
     }
 
     /// Lists the new contacts when an automaton has moved by half the skin since the last
     /// search (with new contacts on), and resizes the step workspace to the longer pair list.
-    fn search_contacts_if_due(&mut self) {
+    fn search_contacts_if_due(&mut self) -> Result<(), CoreError> {
         let Simulation {
             state,
             pool,
@@ -436,11 +441,12 @@ impl Simulation {
             ..
         } = self;
         let Some(search) = contact_search.as_mut() else {
-            return;
+            return Ok(());
         };
-        if search.due(state) && pool.install(|| search.run(state)) > 0 {
+        if search.due(state) && pool.install(|| search.run(state))? > 0 {
             *workspace = StepWorkspace::new(state, *pair_blocks);
         }
+        Ok(())
     }
 
     /// The new-contact searches run so far and the pairs they added (`None` with new contacts
@@ -515,14 +521,14 @@ impl Simulation {
         {
             return Err(mismatch("pairs"));
         }
-        if na.mass != oa.mass
-            || na.inertia != oa.inertia
+        if na.mass.to_bits() != oa.mass.to_bits()
+            || na.inertia.to_bits() != oa.inertia.to_bits()
             || na.volume != oa.volume
-            || na.strength != oa.strength
+            || na.strength.to_bits() != oa.strength.to_bits()
             || na.group != oa.group
-            || np.area[..m] != op.area[..]
+            || !op.area.is_prefix_of(&np.area)
             || np.sample_pairs != op.sample_pairs
-            || new.divisor != old.divisor
+            || new.automata.mean_stress_prev.len() != old.automata.mean_stress_prev.len()
             || new.radius.to_bits() != old.radius.to_bits()
             || new.surface_rule != old.surface_rule
         {

@@ -16,6 +16,7 @@ use mca_lattice::Sample;
 
 use crate::error::CoreError;
 use crate::material::Material;
+use crate::palette::Palette;
 use crate::surface::{SurfaceRule, divisors_and_areas};
 
 /// Where a pair stands with respect to fracture and contact.
@@ -48,18 +49,25 @@ pub struct Automata {
     /// Force F^n and torque M^n of the last completed step.
     pub force: Vec<[f64; 3]>,
     pub torque: Vec<[f64; 3]>,
-    pub mass: Vec<f64>,
-    /// Moment of inertia J = 0.4 m r_eq² of the equal-volume ball (docs/model.md, "State and inertia").
-    pub inertia: Vec<f64>,
+    /// Mass m of every automaton (kg). The packing's automata have one size and one material,
+    /// so mass, inertia and strength are one number each, not an array of equal values (24 bytes
+    /// per automaton).
+    pub mass: f64,
+    /// Moment of inertia J = 0.4 m r_eq² of the equal-volume ball (docs/model.md, "State and
+    /// inertia").
+    pub inertia: f64,
     /// Homogenisation volume V_i = V_0 · c_i / c_bulk of the surface rule.
     pub volume: Vec<f64>,
     /// Stress tensor σ_i (symmetrised), `[xx, yy, zz, yz, xz, xy]`.
     pub stress: Vec<[f64; 6]>,
-    /// Mean stress σm^n = tr σ / 3 and σm^(n−1).
+    /// Mean stress σm^n = tr σ / 3.
     pub mean_stress: Vec<f64>,
+    /// σm^(n−1), which only the lagged predictor reads: empty otherwise (8 bytes per automaton
+    /// saved). [`crate::Simulation`] allocates it when its predictor is lagged, and the step
+    /// keeps it when it is there.
     pub mean_stress_prev: Vec<f64>,
-    /// Strength σc_i.
-    pub strength: Vec<f64>,
+    /// Strength σc of every automaton (Pa).
+    pub strength: f64,
     /// Boundary-condition group (0 = free; the boundary condition defines the others).
     pub group: Vec<u8>,
 }
@@ -92,7 +100,7 @@ pub struct Pairs {
     /// Relative-rotation specific moment μ_p acting on `first` (Pa·m).
     pub moment: Vec<[f64; 3]>,
     /// Contact area S_p (m²).
-    pub area: Vec<f64>,
+    pub area: Palette,
     /// Contact distance r_c of a broken pair: open while r ≥ r_c (∞ while bonded).
     pub contact_distance: Vec<f64>,
     /// Pairs `0..sample_pairs` are the sample's; those after were added by the new-contact
@@ -114,10 +122,12 @@ impl Pairs {
         positions: &[[f64; 3]],
         contact_distance: f64,
         area: f64,
-    ) {
+    ) -> Result<(), CoreError> {
         if new.is_empty() {
-            return;
+            return Ok(());
         }
+        // the only fallible part first, so that a refusal leaves the pairs as they were
+        self.area.extend(area, new.len())?;
         let n = self.offsets.len() - 1;
         let first: Vec<u32> = self
             .first
@@ -141,7 +151,6 @@ impl Pairs {
             self.strain_second.push(0.0);
             self.shear_stress.push([0.0; 3]);
             self.moment.push([0.0; 3]);
-            self.area.push(area);
             self.contact_distance.push(contact_distance);
         }
         let (offsets, site_pairs) =
@@ -150,6 +159,7 @@ impl Pairs {
         self.second = second.into();
         self.offsets = offsets.into();
         self.site_pairs = site_pairs.into();
+        Ok(())
     }
 }
 
@@ -164,8 +174,6 @@ pub struct State {
     /// Bulk contact area S_0 and cell volume V_0 of the packing.
     pub contact_area0: f64,
     pub volume0: f64,
-    /// Divisor c_i of the surface rule, per automaton (c_bulk in the bulk).
-    pub divisor: Vec<f64>,
     pub surface_rule: SurfaceRule,
 }
 
@@ -251,13 +259,13 @@ impl State {
             angular_velocity: zeros3.clone(),
             force: zeros3.clone(),
             torque: zeros3,
-            mass: vec![mass; n],
-            inertia: vec![inertia; n],
+            mass,
+            inertia,
             volume: divisor.iter().map(|c| v0 * c / c_bulk).collect(),
             stress: vec![[0.0; 6]; n],
             mean_stress: vec![0.0; n],
-            mean_stress_prev: vec![0.0; n],
-            strength: vec![material.strength_pa; n],
+            mean_stress_prev: Vec::new(),
+            strength: material.strength_pa,
             group,
         };
         let pairs = Pairs {
@@ -272,7 +280,7 @@ impl State {
             strain_second: vec![0.0; np],
             shear_stress: vec![[0.0; 3]; np],
             moment: vec![[0.0; 3]; np],
-            area: area_factor.iter().map(|a| a * s0).collect(),
+            area: Palette::from_values(area_factor.iter().map(|a| a * s0))?,
             contact_distance: vec![f64::INFINITY; np],
             sample_pairs: np,
         };
@@ -282,7 +290,6 @@ impl State {
             radius: 0.5 * d,
             contact_area0: s0,
             volume0: v0,
-            divisor,
             surface_rule: rule,
         })
     }
@@ -318,8 +325,8 @@ impl State {
         let a = &self.automata;
         (0..self.n_automata())
             .map(|i| {
-                0.5 * a.mass[i] * dot(a.velocity[i], a.velocity[i])
-                    + 0.5 * a.inertia[i] * dot(a.angular_velocity[i], a.angular_velocity[i])
+                0.5 * a.mass * dot(a.velocity[i], a.velocity[i])
+                    + 0.5 * a.inertia * dot(a.angular_velocity[i], a.angular_velocity[i])
             })
             .sum()
     }
@@ -329,7 +336,7 @@ impl State {
         let a = &self.automata;
         let mut p = [0.0; 3];
         for i in 0..self.n_automata() {
-            p = add(p, scale(a.velocity[i], a.mass[i]));
+            p = add(p, scale(a.velocity[i], a.mass));
         }
         p
     }
@@ -342,8 +349,8 @@ impl State {
             l = add(
                 l,
                 add(
-                    scale(cross(a.position[i], a.velocity[i]), a.mass[i]),
-                    scale(a.angular_velocity[i], a.inertia[i]),
+                    scale(cross(a.position[i], a.velocity[i]), a.mass),
+                    scale(a.angular_velocity[i], a.inertia),
                 ),
             );
         }
@@ -366,13 +373,10 @@ impl State {
             + v3(&a.angular_velocity)
             + v3(&a.force)
             + v3(&a.torque)
-            + f(&a.mass)
-            + f(&a.inertia)
             + f(&a.volume)
             + a.stress.capacity() * 48
             + f(&a.mean_stress)
             + f(&a.mean_stress_prev)
-            + f(&a.strength)
             + a.group.capacity()
             + u(&p.first)
             + u(&p.second)
@@ -385,9 +389,8 @@ impl State {
             + f(&p.strain_second)
             + v3(&p.shear_stress)
             + v3(&p.moment)
-            + f(&p.area)
+            + p.area.memory_bytes()
             + f(&p.contact_distance)
-            + f(&self.divisor)
             + size_of_val(self)
     }
 }

@@ -47,6 +47,7 @@ use crate::boundary::Prescribed;
 use crate::fracture::{Fracture, FractureCriterion};
 use crate::law::{CoulombContact, NormalLaw, Rotation, RotationLaw, ShearLaw};
 use crate::material::Material;
+use crate::palette::PaletteView;
 use crate::state::{
     Automata, PairState, Pairs, State, add, cross, direction, dot, norm, scale, sub,
 };
@@ -227,6 +228,7 @@ pub(crate) fn step(
             let pred = Predictor1 {
                 a: automata,
                 p: pairs,
+                area: pairs.area.view(),
                 next_distance,
                 k,
                 radius,
@@ -245,6 +247,7 @@ pub(crate) fn step(
         }
         Predictor::Lagged => {
             let a = &*automata;
+            debug_assert_eq!(a.mean_stress_prev.len(), a.mean_stress.len());
             dsm.par_iter_mut()
                 .zip(a.mean_stress.par_iter().zip(a.mean_stress_prev.par_iter()))
                 .for_each(|(d, (m, mp))| *d = m - mp);
@@ -339,8 +342,8 @@ fn kick_drift(a: &mut Automata, dt: f64, bc: &Prescribed) {
             let i0 = c * AUTOMATON_CHUNK;
             for k in 0..x.len() {
                 let i = i0 + k;
-                let im = half / mass[i];
-                let ij = half / inertia[i];
+                let im = half / *mass;
+                let ij = half / *inertia;
                 let mut vi = add(v[k], scale(force[i], im));
                 bc.apply(group[i], &mut vi);
                 let wi = add(w[k], scale(torque[i], ij));
@@ -400,6 +403,7 @@ fn distances(p: &mut Pairs, position: &[[f64; 3]], next_distance: &mut [f64]) {
 struct Predictor1<'a> {
     a: &'a Automata,
     p: &'a Pairs,
+    area: PaletteView<'a>,
     /// r^(n+1) of stage B (the state's `distance` is still r^n).
     next_distance: &'a [f64],
     k: &'a StepConstants,
@@ -412,13 +416,17 @@ impl Predictor1<'_> {
     /// over the pairs that interact (exact for a homogeneous strain of a full neighbourhood),
     /// into `mean_stress_increment`; `scratch` holds the sums of S_p meanwhile.
     fn first_pass(&self, mean_stress_increment: &mut [f64], scratch: &mut [f64]) {
-        let (p, next_distance) = (self.p, self.next_distance);
+        let (p, next_distance, area) = (self.p, self.next_distance, self.area);
         let summed = !self.blocks.is_empty();
         if summed {
             // Σ S_p Δr into the increments' buffer, Σ S_p (sample pairs) into the scratch
             self.add_pair_terms(
                 [&mut *mean_stress_increment, &mut *scratch],
-                &FirstPassTerms { p, next_distance },
+                &FirstPassTerms {
+                    p,
+                    area,
+                    next_distance,
+                },
             );
         }
         let (blocks, a, k, radius) = (self.blocks, self.a, self.k, self.radius);
@@ -437,7 +445,7 @@ impl Predictor1<'_> {
                     } else {
                         let (mut s, mut omega) = (0.0, 0.0);
                         for q in pairs_of(p, i) {
-                            if let Some((sdr, area)) = first_pass_term(p, next_distance, q) {
+                            if let Some((sdr, area)) = first_pass_term(p, area, next_distance, q) {
                                 s += sdr;
                                 // a new contact has no many-body term: it adds no coupling
                                 if q < p.sample_pairs {
@@ -515,7 +523,7 @@ impl Predictor1<'_> {
         if state != PairState::Bonded {
             sig = sig.min(0.0);
         }
-        let f = p.area[q] * sig * self.radius;
+        let f = self.area.get(q) * sig * self.radius;
         Some((
             f * (1.0 + p.strain_first[q] + de_ij),
             f * (1.0 + p.strain_second[q] + de_ji),
@@ -578,6 +586,7 @@ trait PairTerms<const K: usize>: Sync {
 /// Pass 1: S_p Δr and S_p of each pair that interacts, into Σ S_p Δr and Σ S_p.
 struct FirstPassTerms<'a> {
     p: &'a Pairs,
+    area: PaletteView<'a>,
     /// r^(n+1) of stage B.
     next_distance: &'a [f64],
 }
@@ -586,7 +595,7 @@ impl PairTerms<2> for FirstPassTerms<'_> {
     type Term = (f64, f64);
     #[inline(always)]
     fn terms(&self, q: usize) -> Option<((f64, f64), (f64, f64))> {
-        let t = first_pass_term(self.p, self.next_distance, q)?;
+        let t = first_pass_term(self.p, self.area, self.next_distance, q)?;
         Some((t, t))
     }
     #[inline(always)]
@@ -648,13 +657,18 @@ fn add_block_terms<const K: usize, T: PairTerms<K>>(
 /// Pass 1's terms of pair `q`: (S_p Δr, S_p) for a pair that interacts, None for an open one
 /// (`next_distance`: r^(n+1) of stage B).
 #[inline(always)]
-fn first_pass_term(p: &Pairs, next_distance: &[f64], q: usize) -> Option<(f64, f64)> {
-    (p.state[q] != PairState::Open).then(|| {
-        (
-            p.area[q] * distance_increment(p, next_distance, q),
-            p.area[q],
-        )
-    })
+fn first_pass_term(
+    p: &Pairs,
+    area: PaletteView,
+    next_distance: &[f64],
+    q: usize,
+) -> Option<(f64, f64)> {
+    // written out rather than through `bool::then`, whose closure was left out of line
+    if p.state[q] == PairState::Open {
+        return None;
+    }
+    let area = area.get(q);
+    Some((area * distance_increment(p, next_distance, q), area))
 }
 
 /// The normal distance increment Δr of pair `q` over the step, from stage B's r^(n+1) and the
@@ -806,7 +820,7 @@ fn pair_stage_views<'a>(
     let inputs = BlockInputs {
         first,
         second,
-        area,
+        area: area.view(),
         next_distance,
         pair: PairInputs {
             x: position,
@@ -1025,6 +1039,24 @@ enum GatherFrom<'a> {
 /// final kick and the boundary velocities; the positions become the reference of the next
 /// step's directions. The energies are summed per chunk of `AUTOMATON_CHUNK` automata in
 /// ascending order, whatever `from` is.
+/// The chunks of `v` (σm^(n−1)) beside the other per-automaton arrays of `n` automata: `Some`
+/// chunks when it is kept, as many `None`s when it is empty.
+fn optional_chunks(
+    v: &mut [f64],
+    n: usize,
+) -> impl IndexedParallelIterator<Item = Option<&mut [f64]>> {
+    debug_assert!(v.is_empty() || v.len() == n);
+    if v.is_empty() {
+        rayon::iter::Either::Left(
+            (0..n.div_ceil(AUTOMATON_CHUNK))
+                .into_par_iter()
+                .map(|_| None),
+        )
+    } else {
+        rayon::iter::Either::Right(v.par_chunks_mut(AUTOMATON_CHUNK).map(Some))
+    }
+}
+
 fn gather_kick(
     a: &mut Automata,
     p: &Pairs,
@@ -1051,8 +1083,8 @@ fn gather_kick(
     } = a;
     let fin = FinishInputs {
         position,
-        mass,
-        inertia,
+        mass: *mass,
+        inertia: *inertia,
         volume,
         group,
         half: 0.5 * k.dt,
@@ -1064,7 +1096,7 @@ fn gather_kick(
         torque.par_chunks_mut(AUTOMATON_CHUNK),
         stress.par_chunks_mut(AUTOMATON_CHUNK),
         mean_stress.par_chunks_mut(AUTOMATON_CHUNK),
-        mean_stress_prev.par_chunks_mut(AUTOMATON_CHUNK),
+        optional_chunks(mean_stress_prev, position.len()),
         velocity.par_chunks_mut(AUTOMATON_CHUNK),
         angular_velocity.par_chunks_mut(AUTOMATON_CHUNK),
         reference_position.par_chunks_mut(AUTOMATON_CHUNK),
@@ -1072,7 +1104,7 @@ fn gather_kick(
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, (fo, to, sg, sm, smp, v, w, xr, part))| {
+        .for_each(|(c, (fo, to, sg, sm, mut smp, v, w, xr, part))| {
             let i0 = c * AUTOMATON_CHUNK;
             let mut kinetic = 0.0;
             let mut work = 0.0;
@@ -1097,7 +1129,7 @@ fn gather_kick(
                                 torque: &mut to[m],
                                 stress: &mut sg[m],
                                 mean_stress: &mut sm[m],
-                                mean_stress_prev: &mut smp[m],
+                                mean_stress_prev: smp.as_mut().map(|s| &mut s[m]),
                                 velocity: &mut v[m],
                             },
                             angular_velocity: &mut w[m],
@@ -1124,8 +1156,8 @@ fn gather_kick(
 /// step and the boundary velocities at t + Δt.
 struct FinishInputs<'a> {
     position: &'a [[f64; 3]],
-    mass: &'a [f64],
-    inertia: &'a [f64],
+    mass: f64,
+    inertia: f64,
     volume: &'a [f64],
     group: &'a [u8],
     half: f64,
@@ -1184,7 +1216,8 @@ struct TranslationSlot<'a> {
     torque: &'a mut [f64; 3],
     stress: &'a mut [f64; 6],
     mean_stress: &'a mut f64,
-    mean_stress_prev: &'a mut f64,
+    /// Absent unless the lagged predictor keeps σm^(n−1) ([`Automata::mean_stress_prev`]).
+    mean_stress_prev: Option<&'a mut f64>,
     velocity: &'a mut [f64; 3],
 }
 
@@ -1217,14 +1250,16 @@ fn finish_translation(
         0.5 * (s9[1] + s9[3]) * iv,
     ];
     *s.stress = s6;
-    *s.mean_stress_prev = *s.mean_stress;
+    if let Some(prev) = s.mean_stress_prev {
+        *prev = *s.mean_stress;
+    }
     *s.mean_stress = (s6[0] + s6[1] + s6[2]) / 3.0;
     let v = *s.velocity;
     // work of the internal forces over the step (trapezoid): Δx = Δt v^(n+½)
     let work = half * (dot(v, add(*s.force, f)) + dot(w, add(*s.torque, t)));
     *s.force = f;
     *s.torque = t;
-    let mut vi = add(v, scale(f, half / c.mass[i]));
+    let mut vi = add(v, scale(f, half / c.mass));
     c.bc.apply(c.group[i], &mut vi);
     *s.velocity = vi;
     (work, (f, t, vi))
@@ -1242,9 +1277,9 @@ fn finish_rotation(
     (f, t, vi): Kicked,
     c: &FinishInputs,
 ) -> Finished {
-    let wi = add(*w, scale(t, c.half / c.inertia[i]));
+    let wi = add(*w, scale(t, c.half / c.inertia));
     *w = wi;
-    let kinetic = 0.5 * (c.mass[i] * dot(vi, vi) + c.inertia[i] * dot(wi, wi));
+    let kinetic = 0.5 * (c.mass * dot(vi, vi) + c.inertia * dot(wi, wi));
     // one test: a NaN or an infinity anywhere makes the sum non-finite (the products with 0.0
     // keep the magnitudes irrelevant and cannot overflow a finite value)
     let x = c.position[i];
@@ -1380,7 +1415,7 @@ impl<'a> PairSlices<'a> {
 struct BlockInputs<'a> {
     first: &'a [u32],
     second: &'a [u32],
-    area: &'a [f64],
+    area: PaletteView<'a>,
     next_distance: &'a [f64],
     pair: PairInputs<'a>,
 }
@@ -1469,7 +1504,7 @@ fn add_pairs(
     owns: impl Fn(usize) -> bool,
 ) {
     update_pairs(range, sl, p_off, inputs, |u| {
-        let sa = inputs.area[u.q];
+        let sa = inputs.area.get(u.q);
         let fp = force_of(sa, u.sig, u.tau, u.n);
         let sm_ = scale(u.mu, sa);
         let c = cross(u.n, fp);
@@ -1540,7 +1575,7 @@ fn fracture<C: FractureCriterion>(
                 }
                 let q = p0 + m;
                 let (i, j) = (first[q] as usize, second[q] as usize);
-                let limit = strength[i].min(strength[j]);
+                let limit = *strength;
                 if bound[i].max(bound[j]) <= limit {
                     continue;
                 }
@@ -1618,9 +1653,11 @@ pub(crate) fn refresh_forces(state: &mut State, k: &StepConstants, partials: &mu
         partials,
         GatherFrom::PairLists,
     );
-    automata
-        .mean_stress_prev
-        .copy_from_slice(&automata.mean_stress);
+    if !automata.mean_stress_prev.is_empty() {
+        automata
+            .mean_stress_prev
+            .copy_from_slice(&automata.mean_stress);
+    }
 }
 
 /// The largest ratio σ_eq(σ_(ij)) / min(σc_i, σc_j) over the bonded pairs, with the stresses and
@@ -1638,7 +1675,7 @@ pub(crate) fn max_criterion_ratio<C: FractureCriterion>(
         .filter(|&q| p.state[q] == PairState::Bonded)
         .map(|q| {
             let (i, j) = (p.first[q] as usize, p.second[q] as usize);
-            let limit = a.strength[i].min(a.strength[j]);
+            let limit = a.strength;
             let s = pair_tensor(
                 contact_arm(p, q) / p.distance[q],
                 &a.stress[i],

@@ -90,9 +90,9 @@ pub struct Sample {
     pub pores: PoreSpec,
     /// Integer extent of the full brick.
     pub extent: [i32; 3],
-    /// Integer coordinates of each automaton (z-y-x order).
-    pub lattice: Vec<[i32; 3]>,
-    /// Positions in metres.
+    /// Positions in metres, in z-y-x order of their integer lattice coordinates (not stored:
+    /// [`Sample::lattice_coordinates`] recovers them, and a run keeps its sample for as long as
+    /// it lasts).
     pub positions: Vec<[f64; 3]>,
     pub pairs: PairList,
     /// Automata of the bottom (z = 0) and top (z = max) loading layers, ascending.
@@ -191,7 +191,7 @@ impl Sample {
 
         // 4. renumber the kept automata (z-y-x order is preserved) and build their pairs
         let mut new_id = vec![u32::MAX; n];
-        let mut lattice = Vec::new();
+        let mut lattice = Vec::with_capacity(keep.iter().filter(|&&k| k).count());
         for s in 0..n {
             if keep[s] {
                 new_id[s] = lattice.len() as u32;
@@ -228,7 +228,6 @@ impl Sample {
             brick: brick_spec,
             pores,
             extent: brick.extent,
-            lattice,
             positions,
             pairs,
             bottom,
@@ -245,6 +244,13 @@ impl Sample {
 
     pub fn is_empty(&self) -> bool {
         self.positions.is_empty()
+    }
+
+    /// The integer lattice coordinates of automaton `a`: its position over the lattice unit,
+    /// rounded (exact, since the position is that integer times the unit).
+    pub fn lattice_coordinates(&self, a: usize) -> [i32; 3] {
+        let u = self.brick.packing.unit() * self.brick.diameter_m;
+        self.positions[a].map(|x| (x / u).round() as i32)
     }
 
     /// Nominal cross-section (width_x · width_y) in m², the area the nominal stress uses.

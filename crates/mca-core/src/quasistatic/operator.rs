@@ -120,7 +120,7 @@ impl StaticOperator {
                 .map(|q| state.pair_direction(q))
                 .collect(),
             half_r: p.distance.iter().map(|r| 0.5 * r).collect(),
-            area: p.area.clone(),
+            area: p.area.iter().collect(),
             area_factor,
             h,
             inner_diag,

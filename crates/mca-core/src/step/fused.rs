@@ -86,8 +86,8 @@ pub(super) fn pairs_and_gather(
         } = &mut *a;
         let fin = FinishInputs {
             position,
-            mass,
-            inertia,
+            mass: *mass,
+            inertia: *inertia,
             volume,
             group,
             half: 0.5 * k.dt,
@@ -147,12 +147,14 @@ struct OwnSlices<'a> {
 impl<'a> OwnSlices<'a> {
     /// Splits before automaton `at` (relative to the slices).
     fn split(self, at: usize) -> (OwnSlices<'a>, OwnSlices<'a>) {
+        debug_assert!(self.smp.is_empty() || self.smp.len() == self.sm.len());
         let (v0, v1) = self.v.split_at_mut(at);
         let (f0, f1) = self.force.split_at_mut(at);
         let (t0, t1) = self.torque.split_at_mut(at);
         let (s0, s1) = self.stress.split_at_mut(at);
         let (sm0, sm1) = self.sm.split_at_mut(at);
-        let (smp0, smp1) = self.smp.split_at_mut(at);
+        // σm^(n−1) is kept only for the lagged predictor: an empty slice splits into two
+        let (smp0, smp1) = self.smp.split_at_mut(at.min(self.smp.len()));
         let (wk0, wk1) = self.work.split_at_mut(at);
         (
             OwnSlices {
@@ -186,7 +188,7 @@ impl<'a> OwnSlices<'a> {
             torque: &mut self.torque[m],
             stress: &mut self.stress[m],
             mean_stress: &mut self.sm[m],
-            mean_stress_prev: &mut self.smp[m],
+            mean_stress_prev: self.smp.get_mut(m),
             velocity: &mut self.v[m],
         };
         self.work[m] = finish_translation(i, sums, slot, w, fin).0;
@@ -273,7 +275,7 @@ fn fused_block(
         let (run, rest) = pairs.split(q_end - q);
         pairs = rest;
         update_pairs((q, q_end), run, q, inputs, |u: UpdatedPair| {
-            let sa = inputs.area[u.q];
+            let sa = inputs.area.get(u.q);
             let fp = force_of(sa, u.sig, u.tau, u.n);
             let sm_ = scale(u.mu, sa);
             let c = cross(u.n, fp);

@@ -20,9 +20,9 @@ fn free_sample_keeps_linear_and_angular_momentum() {
         let mut p = 0.0;
         let mut l = 0.0;
         for i in 0..s.n_automata() {
-            p += a.mass[i] * norm(a.velocity[i]);
-            l += a.mass[i] * norm(a.position[i]) * norm(a.velocity[i])
-                + a.inertia[i] * norm(a.angular_velocity[i]);
+            p += a.mass * norm(a.velocity[i]);
+            l += a.mass * norm(a.position[i]) * norm(a.velocity[i])
+                + a.inertia * norm(a.angular_velocity[i]);
         }
         (p, l)
     };

@@ -8,7 +8,7 @@ fn interior(state: &State, sample: &mca_lattice::Sample, depth: i32) -> Vec<usiz
     let e = sample.extent;
     (0..state.n_automata())
         .filter(|&a| {
-            let l = sample.lattice[a];
+            let l = sample.lattice_coordinates(a);
             (0..3).all(|k| l[k] >= depth && l[k] <= e[k] - 1 - depth)
         })
         .collect()
@@ -117,10 +117,8 @@ fn rigid_rotation_keeps_stress_objective() {
     let mut sim = Simulation::new(&sample, &m, &EngineParams::default()).unwrap();
     let n = sim.state().n_automata();
     // kinematic driving: huge mass and inertia keep the imposed positions and spins
-    for i in 0..n {
-        sim.state_mut().automata.mass[i] = 1e30;
-        sim.state_mut().automata.inertia[i] = 1e30;
-    }
+    sim.state_mut().automata.mass = 1e30;
+    sim.state_mut().automata.inertia = 1e30;
     let x0 = sample.positions.clone();
     let eps = [[1e-4, 2e-5, 0.0], [2e-5, -5e-5, 3e-5], [0.0, 3e-5, 2e-4]];
     let strained: Vec<[f64; 3]> = x0

@@ -45,7 +45,9 @@ fn impose(sim: &mut Simulation, sigma: [[f64; 3]; 3]) {
     }
     for a in 0..n {
         st.automata.mean_stress[a] = mean[a] / (3.0 * st.automata.volume[a]);
-        st.automata.mean_stress_prev[a] = st.automata.mean_stress[a];
+        if let Some(prev) = st.automata.mean_stress_prev.get_mut(a) {
+            *prev = st.automata.mean_stress[a];
+        }
     }
 }
 
@@ -62,7 +64,7 @@ fn face_area_rule_is_exact_on_faces_in_uniaxial_stress() {
         let st = sim.state();
         let mut checked = 0;
         for a in 0..st.n_automata() {
-            let l = sample.lattice[a];
+            let l = sample.lattice_coordinates(a);
             let on_x_face = l[0] == 0 || l[0] == e[0] - 1;
             let on_y_face = l[1] == 0 || l[1] == e[1] - 1;
             let inside_z = l[2] >= 2 && l[2] <= e[2] - 3;
@@ -107,7 +109,9 @@ fn load_across_a_plane_misses_only_the_edges() {
     let sample = fcc(6.0, 8.0, 0.0, 1);
     let n_cells = sample.extent[0] as f64 / 2.0;
     let d = sample.brick.diameter_m;
-    let n_layer = sample.lattice.iter().filter(|l| l[2] == 0).count() as f64;
+    let n_layer = (0..sample.len())
+        .filter(|&a| sample.lattice_coordinates(a)[2] == 0)
+        .count() as f64;
     let k_mid = sample.extent[2] / 2;
     for (rule, expect) in [
         (SurfaceRule::Plain, 1.0 - 1.0 / (2.0 * n_cells)),
@@ -119,7 +123,10 @@ fn load_across_a_plane_misses_only_the_edges() {
         let mut load = 0.0;
         for p in 0..st.n_pairs() {
             let (i, j) = (st.pairs.first[p] as usize, st.pairs.second[p] as usize);
-            let (zi, zj) = (sample.lattice[i][2], sample.lattice[j][2]);
+            let (zi, zj) = (
+                sample.lattice_coordinates(i)[2],
+                sample.lattice_coordinates(j)[2],
+            );
             if zi.min(zj) == k_mid && zi.max(zj) == k_mid + 1 {
                 load += st.pairs.area[p] * st.pair_direction(p)[2].abs();
             }
@@ -169,7 +176,7 @@ fn end_layer_tensor_is_exact_under_the_loading_traction() {
         let mut checked = 0;
         for &a in sample.top.iter().chain(sample.bottom.iter()) {
             let a = a as usize;
-            let l = sample.lattice[a];
+            let l = sample.lattice_coordinates(a);
             if l[0] == 0 || l[0] == e[0] - 1 || l[1] == 0 || l[1] == e[1] - 1 {
                 continue; // a lateral edge of the end face: its shear components are not exact
             }
@@ -218,7 +225,7 @@ fn mean_stress_gain_never_exceeds_the_bulk() {
         if porosity == 0.0 {
             let bulk = (0..st.n_automata())
                 .find(|&a| {
-                    let l = sample.lattice[a];
+                    let l = sample.lattice_coordinates(a);
                     (0..3).all(|k| l[k] >= 2 && l[k] + 2 < sample.extent[k])
                 })
                 .unwrap();

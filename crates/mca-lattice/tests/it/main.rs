@@ -39,7 +39,7 @@ fn interior_sites_have_full_coordination_and_counts_match_geometry() {
         let ext = s.extent;
         let mut pair_count_sum = 0;
         for a in 0..s.len() as u32 {
-            let ijk = s.lattice[a as usize];
+            let ijk = s.lattice_coordinates(a as usize);
             let interior = (0..3).all(|k| ijk[k] > 0 && ijk[k] < ext[k] - 1);
             let n = s.pairs.pairs_of(a).len();
             pair_count_sum += n;
@@ -70,8 +70,16 @@ fn pairs_are_at_distance_d() {
 fn loading_layers_are_the_end_planes() {
     let s = Sample::build(spec(Packing::Fcc, 6.0, 9.0), pores(0.3, 3)).unwrap();
     let nz = s.extent[2];
-    assert!(s.bottom.iter().all(|&a| s.lattice[a as usize][2] == 0));
-    assert!(s.top.iter().all(|&a| s.lattice[a as usize][2] == nz - 1));
+    assert!(
+        s.bottom
+            .iter()
+            .all(|&a| s.lattice_coordinates(a as usize)[2] == 0)
+    );
+    assert!(
+        s.top
+            .iter()
+            .all(|&a| s.lattice_coordinates(a as usize)[2] == nz - 1)
+    );
     // kept intact by default: every site of both end planes is present
     let brick = Brick::new(s.brick).unwrap();
     assert_eq!(s.bottom.len(), brick.face(2, false).len());
@@ -164,8 +172,14 @@ proptest! {
                 // within one automaton of the target
                 prop_assert!((a.report.n_pores as f64 - c * n).abs() <= 0.5 + 1e-9);
                 prop_assert!((a.report.porosity - c).abs() <= 1.0 / n);
+                // the positions are lattice sites: their coordinates come back exactly
+                let brick = Brick::new(a.brick).unwrap();
+                for k in 0..a.len() {
+                    let ijk = a.lattice_coordinates(k);
+                    prop_assert!(brick.site_at(ijk).is_some(), "automaton {} at {:?}", k, ijk);
+                    prop_assert_eq!(brick.position(ijk).map(f64::to_bits), a.positions[k].map(f64::to_bits));
+                }
                 let b = Sample::build(spec(packing, base, height), ps).unwrap();
-                prop_assert_eq!(&a.lattice, &b.lattice);
                 prop_assert_eq!(&a.pairs, &b.pairs);
                 prop_assert_eq!(
                     a.positions.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>(),
@@ -210,8 +224,8 @@ proptest! {
         let s = Sample::build(brick.spec, PoreSpec { keep_loading_layers: false, remove_fragments: false, ..pores(c, seed) });
         if let Ok(s) = s {
             let mut solid = vec![false; brick.len()];
-            for ijk in &s.lattice {
-                solid[brick.site_at(*ijk).unwrap() as usize] = true;
+            for a in 0..s.len() {
+                solid[brick.site_at(s.lattice_coordinates(a)).unwrap() as usize] = true;
             }
             let before = Clusters::from_edges(&solid, edges.iter().copied()).largest().map_or(0, |x| x.1);
             // remove a few more sites, deterministically spread
