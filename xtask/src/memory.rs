@@ -8,6 +8,10 @@
 //! its peak resident set, the kernel's high-water mark `VmHWM`. The slope is the least-squares
 //! line through (automata, peak RSS): what each added automaton costs, with the binary and the
 //! fixed buffers in the intercept. The default bases write `docs/reports/memory.md`.
+//!
+//! A second series runs the same bricks from the elastic start (the paper presets' fracture
+//! runs): the static solve that precedes the explicit steps holds its operator, preconditioner
+//! and CG vectors beside the state, which sets those runs' peak.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -24,6 +28,13 @@ pub const DEFAULT_BASES: &[f64] = &[20.0, 30.0, 40.0];
 const MAX_STRAIN: f64 = 2e-4;
 const RAMP_TIME_S: f64 = 1e-9;
 
+/// The elastic-start series: the paper presets' start fraction, loaded far enough past the
+/// solid brick's predicted first break (about 2.5 % strain) that the start applies, and stopped
+/// after a few explicit steps.
+const STATIC_START_FRACTION: f64 = 0.9;
+const STATIC_START_MAX_STRAIN: f64 = 0.05;
+const STATIC_START_STEPS: u64 = 100;
+
 /// One run's figures.
 struct Measured {
     base: f64,
@@ -31,6 +42,8 @@ struct Measured {
     pairs: f64,
     peak_rss_bytes: f64,
     sample_peak_rss_bytes: f64,
+    /// The same brick's run from the elastic start.
+    static_start_peak_rss_bytes: f64,
     /// The state and step workspace alone (`Simulation::memory_bytes`), per automaton.
     state_bytes_per_automaton: f64,
     steps: f64,
@@ -82,21 +95,25 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
     for &base in bases {
         let dir = out.join(format!("b{base}"));
         let _ = std::fs::remove_dir_all(&dir);
-        let args: Vec<String> = vec![
-            root.join("configs/solid-10um.toml").display().to_string(),
-            "--out".into(),
-            dir.display().to_string(),
-            "--set".into(),
-            format!("sample.base={base}"),
-            "--set".into(),
-            format!("sample.height={}", 1.5 * base),
-            "--set".into(),
-            format!("loading.max_strain={MAX_STRAIN}"),
-            "--set".into(),
-            format!("loading.ramp_time_s={RAMP_TIME_S}"),
-            "--set".into(),
-            format!("engine.threads={threads}"),
-        ];
+        // `mca run` of the brick into `dir`, with `sets` after the common ones
+        let run_args = |dir: &Path, sets: &[String]| -> Vec<String> {
+            let mut a: Vec<String> = vec![
+                root.join("configs/solid-10um.toml").display().to_string(),
+                "--out".into(),
+                dir.display().to_string(),
+            ];
+            let common = [
+                format!("sample.base={base}"),
+                format!("sample.height={}", 1.5 * base),
+                format!("loading.ramp_time_s={RAMP_TIME_S}"),
+                format!("engine.threads={threads}"),
+            ];
+            for set in common.iter().chain(sets) {
+                a.extend(["--set".into(), set.clone()]);
+            }
+            a
+        };
+        let args = run_args(&dir, &[format!("loading.max_strain={MAX_STRAIN}")]);
         let kb = probe_kb(&me, "memory-probe", &args)
             .with_context(|| format!("the run of base {base}"))?;
         // the sample alone (`mca sample`): what building it costs before the state exists
@@ -113,6 +130,25 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
             ],
         )
         .with_context(|| format!("the sample of base {base}"))?;
+        // the same brick from the elastic start: the static solve's arrays beside the state
+        let static_dir = out.join(format!("b{base}-elastic-start"));
+        let _ = std::fs::remove_dir_all(&static_dir);
+        let static_args = run_args(
+            &static_dir,
+            &[
+                format!("loading.max_strain={STATIC_START_MAX_STRAIN}"),
+                format!("loading.static_start_fraction={STATIC_START_FRACTION}"),
+                format!("loading.max_steps={STATIC_START_STEPS}"),
+            ],
+        );
+        let static_kb = probe_kb(&me, "memory-probe", &static_args)
+            .with_context(|| format!("the elastic-start run of base {base}"))?;
+        let static_summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(static_dir.join("summary.json"))?)?;
+        anyhow::ensure!(
+            !static_summary["elastic_start"].is_null(),
+            "the elastic-start run of base {base} did not start from the static solution"
+        );
         let summary: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
         let num = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
@@ -122,13 +158,15 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
             pairs: num("n_pairs"),
             peak_rss_bytes: 1024.0 * kb,
             sample_peak_rss_bytes: 1024.0 * sample_kb,
+            static_start_peak_rss_bytes: 1024.0 * static_kb,
             steps: num("steps"),
             state_bytes_per_automaton: num("memory_bytes_per_automaton"),
         };
         eprintln!(
-            "base {base}: {} automata, peak RSS {:.1} MiB",
+            "base {base}: {} automata, peak RSS {:.1} MiB ({:.1} MiB from the elastic start)",
             m.automata,
-            m.peak_rss_bytes / 1048576.0
+            m.peak_rss_bytes / 1048576.0,
+            m.static_start_peak_rss_bytes / 1048576.0
         );
         rows.push(m);
     }
@@ -144,6 +182,12 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
             .map(|r| (r.automata, r.sample_peak_rss_bytes))
             .collect::<Vec<_>>(),
     );
+    let (static_slope, static_intercept) = line(
+        &rows
+            .iter()
+            .map(|r| (r.automata, r.static_start_peak_rss_bytes))
+            .collect::<Vec<_>>(),
+    );
     let mut md = String::new();
     writeln!(
         md,
@@ -157,9 +201,13 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
          allocates (sample building, state, step workspace, outputs). Beside it, the peak of \
          `mca sample` on the same brick (building the sample alone, measured the same way), and the \
          state and step workspace of the run alone (`memory_bytes_per_automaton` of its \
-         summary.json: the capacities of their arrays).\n\n\
-         | base (d) | automata | pairs | steps | peak RSS of the run (MiB) | bytes per automaton | peak RSS of the sample alone (MiB) | state + workspace (bytes per automaton) |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- |",
+         summary.json: the capacities of their arrays). Last, the peak of the same run from the \
+         elastic start (`loading.static_start_fraction = {STATIC_START_FRACTION}`, loaded to \
+         {STATIC_START_MAX_STRAIN} strain, stopped after {STATIC_START_STEPS} explicit steps), as \
+         the paper presets' fracture runs start: the static solve before the explicit steps \
+         holds its operator, preconditioner and CG vectors beside the state.\n\n\
+         | base (d) | automata | pairs | steps | peak RSS of the run (MiB) | bytes per automaton | peak RSS of the sample alone (MiB) | state + workspace (bytes per automaton) | peak RSS from the elastic start (MiB) |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         if bases == DEFAULT_BASES {
             String::new()
         } else {
@@ -177,7 +225,7 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
     for r in &rows {
         writeln!(
             md,
-            "| {} | {:.0} | {:.0} | {:.0} | {:.1} | {:.0} | {:.1} | {:.0} |",
+            "| {} | {:.0} | {:.0} | {:.0} | {:.1} | {:.0} | {:.1} | {:.0} | {:.1} |",
             r.base,
             r.automata,
             r.pairs,
@@ -185,7 +233,8 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
             r.peak_rss_bytes / 1048576.0,
             r.peak_rss_bytes / r.automata,
             r.sample_peak_rss_bytes / 1048576.0,
-            r.state_bytes_per_automaton
+            r.state_bytes_per_automaton,
+            r.static_start_peak_rss_bytes / 1048576.0
         )?;
     }
     writeln!(
@@ -196,6 +245,13 @@ pub fn run(bases: &[f64], threads: usize, out: &Path, publish: bool) -> Result<(
         slope / 1000.0,
         intercept / 1048576.0,
         sample_slope
+    )?;
+    writeln!(
+        md,
+        "\nFrom the elastic start: **{:.0} bytes ({:.2} KB) per automaton**, intercept {:.1} MiB.",
+        static_slope,
+        static_slope / 1000.0,
+        static_intercept / 1048576.0
     )?;
     common::write_report(out, &md)?;
     if bases == DEFAULT_BASES && publish {

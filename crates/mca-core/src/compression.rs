@@ -759,9 +759,12 @@ fn start_on_elastic_path(
     let h = sample.loaded_length_m;
     let v = scene.velocity_m_s;
     let ramp_strain = 0.5 * v * ramp / h;
-    let rest = sim.snapshot();
     // on the engine's thread count (the static solve is bit-identical for any)
     let (report, field) = solve_field(sample, material, engine, &st.params)?;
+    // the state at rest, for the cases that leave it so: taken after the solve (which does not
+    // touch the simulation) and dropped once the start is decided, so that the copy is not
+    // held beside the solver's arrays, the peak of the run's memory
+    let rest = sim.snapshot();
     // the criterion at the field's own strain; the stresses are linear in the strain
     crate::elastic_start::impose(
         sim.state_mut(),
@@ -786,6 +789,7 @@ fn start_on_elastic_path(
         sim.restore(rest)?;
         return Ok(None);
     }
+    drop(rest);
     // the field grows with the strain, whose rate is v / h
     let strain_rate = v / h;
     let s = start_strain / field.strain;
