@@ -56,3 +56,50 @@ fn one_and_two_threads_are_bit_identical() {
         assert_eq!(x.broken_pairs, y.broken_pairs);
     }
 }
+
+/// The lagged predictor is the only reader of σm^(n−1), which a simulation keeps only with that
+/// predictor: a lagged run's snapshot continues bit for bit in a fresh lagged simulation, the
+/// other predictors hold no such array, and a simulation of another predictor refuses the
+/// snapshot (it would step without the array, or with a stale one).
+#[test]
+fn the_previous_mean_stress_is_kept_for_the_lagged_predictor_only() {
+    use mca_core::{Predictor, Simulation};
+
+    use crate::helpers::{randomise, zro2_elastic};
+    let sample = fcc(4.0, 5.0, 0.0, 1);
+    let with = |predictor| EngineParams {
+        numerics: Numerics {
+            predictor,
+            threads: 1,
+            ..Numerics::default()
+        },
+        ..EngineParams::default()
+    };
+    let n = sample.len();
+    for predictor in [Predictor::TwoPass, Predictor::FourPass] {
+        let sim = Simulation::new(&sample, &zro2_elastic(), &with(predictor)).unwrap();
+        assert!(sim.state().automata.mean_stress_prev.is_empty());
+    }
+    let lagged = with(Predictor::Lagged);
+    let mut a = Simulation::new(&sample, &zro2_elastic(), &lagged).unwrap();
+    assert_eq!(a.state().automata.mean_stress_prev.len(), n);
+    randomise(&mut a, 0.05, 3);
+    for _ in 0..20 {
+        a.step().unwrap();
+    }
+    let prev = &a.state().automata.mean_stress_prev;
+    assert!(
+        prev.iter().any(|&s| s != 0.0),
+        "the array follows the mean stress"
+    );
+    let snap = a.snapshot();
+    let mut b = Simulation::new(&sample, &zro2_elastic(), &lagged).unwrap();
+    b.restore(snap.clone()).unwrap();
+    for _ in 0..20 {
+        a.step().unwrap();
+        b.step().unwrap();
+    }
+    assert_eq!(a.state(), b.state());
+    let mut c = Simulation::new(&sample, &zro2_elastic(), &with(Predictor::TwoPass)).unwrap();
+    assert!(c.restore(snap).is_err());
+}
