@@ -135,9 +135,9 @@ pub fn unlisted_pairs_within(
     }
     let cutoff2 = cutoff * cutoff;
     let listed = |i: usize, j: u32| {
-        pairs.site_pairs[pairs.offsets[i] as usize..pairs.offsets[i + 1] as usize]
-            .iter()
-            .any(|&q| pairs.first[q as usize] + pairs.second[q as usize] - i as u32 == j)
+        pairs
+            .pairs_of(i)
+            .any(|q| pairs.first[q] + pairs.second[q] - i as u32 == j)
     };
     let per_chunk: Vec<Vec<(u32, u32)>> = (0..n)
         .into_par_iter()

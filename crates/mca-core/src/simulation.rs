@@ -512,12 +512,17 @@ impl Simulation {
         let (na, oa) = (&new.automata, &old.automata);
         let (np, op) = (&new.pairs, &old.pairs);
         let m = op.first.len();
+        // the sample's adjacency never changes; the appended pairs bring their own
+        let same_sample_adjacency = np.first_start == op.first_start
+            && np.second_start == op.second_start
+            && np.second_pairs == op.second_pairs;
         let same_topology = np.first == op.first
             && np.second == op.second
-            && np.offsets == op.offsets
-            && np.site_pairs == op.site_pairs;
-        if !(same_topology
-            || grown && np.first[..m] == op.first[..] && np.second[..m] == op.second[..])
+            && np.appended_start == op.appended_start
+            && np.appended_pairs == op.appended_pairs;
+        if !same_sample_adjacency
+            || !(same_topology
+                || grown && np.first[..m] == op.first[..] && np.second[..m] == op.second[..])
         {
             return Err(mismatch("pairs"));
         }
@@ -535,12 +540,13 @@ impl Simulation {
             return Err(mismatch("automaton or pair constants"));
         }
         let mut state = snapshot.state;
+        // keep the arrays shared with the sample instead of holding the snapshot's copy
+        state.pairs.first_start = op.first_start.clone();
+        state.pairs.second_start = op.second_start.clone();
+        state.pairs.second_pairs = op.second_pairs.clone();
         if same_topology {
-            // keep the arrays shared with the sample instead of holding the snapshot's copy
             state.pairs.first = op.first.clone();
             state.pairs.second = op.second.clone();
-            state.pairs.offsets = op.offsets.clone();
-            state.pairs.site_pairs = op.site_pairs.clone();
         }
         self.workspace = StepWorkspace::new(&state, self.pair_blocks);
         self.state = state;

@@ -74,16 +74,26 @@ pub struct Automata {
 
 /// Per-pair arrays. `first[p] < second[p]`; n points from first to second.
 ///
-/// The topology (`first`, `second` and the CSR) is fixed for the life of a state and shared
-/// with the sample it was built from (`Arc`, no copy); the other arrays are the pair's own.
+/// The topology (`first`, `second` and the adjacency) is fixed for the life of a state and
+/// shared with the sample it was built from (`Arc`, no copy); the other arrays are the pair's
+/// own.
 #[derive(Debug, Clone, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Pairs {
     pub first: Arc<[u32]>,
     pub second: Arc<[u32]>,
-    /// CSR: the pairs of automaton a, ascending, are `site_pairs[offsets[a]..offsets[a + 1]]`.
-    pub offsets: Arc<[u32]>,
-    pub site_pairs: Arc<[u32]>,
+    /// The sample's half adjacency (`mca_lattice::PairList`): the sample's pairs of automaton a
+    /// as `second` are `second_pairs[second_start[a]..second_start[a + 1]]`, those as `first`
+    /// the ids `first_start[a]..first_start[a + 1]`. [`Pairs::pairs_of`] lists them all.
+    pub first_start: Arc<[u32]>,
+    pub second_start: Arc<[u32]>,
+    pub second_pairs: Arc<[u32]>,
+    /// The pairs the new-contact search appended (ids from `sample_pairs` on, in no order of
+    /// `first`), as a full CSR: those of automaton a are
+    /// `appended_pairs[appended_start[a]..appended_start[a + 1]]`, ascending. Empty without
+    /// appended pairs.
+    pub appended_start: Vec<u32>,
+    pub appended_pairs: Vec<u32>,
     pub state: Vec<PairState>,
     /// Distance r^n at the last completed step (the reference of the increment). The direction
     /// n^n is not stored: it is (x_j − x_i)/r^n of the reference positions
@@ -128,7 +138,7 @@ impl Pairs {
         }
         // the only fallible part first, so that a refusal leaves the pairs as they were
         self.area.extend(area, new.len())?;
-        let n = self.offsets.len() - 1;
+        let n = self.first_start.len() - 1;
         let first: Vec<u32> = self
             .first
             .iter()
@@ -153,13 +163,34 @@ impl Pairs {
             self.moment.push([0.0; 3]);
             self.contact_distance.push(contact_distance);
         }
-        let (offsets, site_pairs) =
-            mca_lattice::csr(n, first.iter().copied().zip(second.iter().copied()));
+        // the sample's adjacency stays; the appended pairs get a CSR of their own
+        let m = self.sample_pairs;
+        let (start, local) = mca_lattice::csr(
+            n,
+            first[m..].iter().copied().zip(second[m..].iter().copied()),
+        );
+        self.appended_start = start;
+        self.appended_pairs = local.into_iter().map(|q| q + m as u32).collect();
         self.first = first.into();
         self.second = second.into();
-        self.offsets = offsets.into();
-        self.site_pairs = site_pairs.into();
         Ok(())
+    }
+
+    /// The pair ids of automaton `i`, ascending: the sample's pairs where it is `second` (each
+    /// below its own range as `first`, since the sample's pairs are sorted by `first`), those
+    /// where it is `first`, then the appended ones.
+    #[inline(always)]
+    pub fn pairs_of(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        let as_second = self.second_start[i] as usize..self.second_start[i + 1] as usize;
+        let appended = match self.appended_start.get(i..i + 2) {
+            Some(&[lo, hi]) => &self.appended_pairs[lo as usize..hi as usize],
+            _ => &[][..],
+        };
+        self.second_pairs[as_second]
+            .iter()
+            .map(|&q| q as usize)
+            .chain(self.first_start[i] as usize..self.first_start[i + 1] as usize)
+            .chain(appended.iter().map(|&q| q as usize))
     }
 }
 
@@ -193,11 +224,13 @@ impl State {
             });
         }
         if pl.first.len() != pl.second.len()
-            || pl.offsets.len() != n + 1
-            || pl.site_pairs.len() != 2 * pl.len()
+            || pl.first_start.len() != n + 1
+            || pl.second_start.len() != n + 1
+            || pl.second_pairs.len() != pl.len()
+            || pl.first.windows(2).any(|w| w[0] > w[1])
         {
             return Err(CoreError::BadSample {
-                reason: "inconsistent pair list".into(),
+                reason: "inconsistent pair list (the pairs must be sorted by first)".into(),
             });
         }
         let d = sample.brick.diameter_m;
@@ -271,8 +304,11 @@ impl State {
         let pairs = Pairs {
             first: pl.first.clone(),
             second: pl.second.clone(),
-            offsets: pl.offsets.clone(),
-            site_pairs: pl.site_pairs.clone(),
+            first_start: pl.first_start.clone(),
+            second_start: pl.second_start.clone(),
+            second_pairs: pl.second_pairs.clone(),
+            appended_start: Vec::new(),
+            appended_pairs: Vec::new(),
             state: vec![PairState::Bonded; np],
             distance,
             normal_stress: vec![0.0; np],
@@ -380,8 +416,10 @@ impl State {
             + a.group.capacity()
             + u(&p.first)
             + u(&p.second)
-            + u(&p.offsets)
-            + u(&p.site_pairs)
+            + u(&p.first_start)
+            + u(&p.second_start)
+            + u(&p.second_pairs)
+            + 4 * (p.appended_start.capacity() + p.appended_pairs.capacity())
             + p.state.capacity()
             + f(&p.distance)
             + f(&p.normal_stress)

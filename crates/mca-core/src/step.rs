@@ -744,9 +744,7 @@ where
 /// The pair ids of automaton `i`'s pair list (ascending).
 #[inline(always)]
 fn pairs_of(p: &Pairs, i: usize) -> impl Iterator<Item = usize> + '_ {
-    p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize]
-        .iter()
-        .map(|&q| q as usize)
+    p.pairs_of(i)
 }
 
 /// Stage F: the pair laws. Reads r^(n+1) from `next_distance`, forms Δr from it and r^n, and
@@ -1306,8 +1304,7 @@ fn in_head(blocks: &[Block], i: usize) -> bool {
 #[inline(always)]
 fn gather_sums(p: &Pairs, position: &[[f64; 3]], i: usize) -> PairSums {
     let mut sums = PairSums::default();
-    for &q in &p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize] {
-        let q = q as usize;
+    for q in p.pairs_of(i) {
         // n^(n+1) as the pair stage formed it: (x_j − x_i)/r^(n+1)
         let (fi, fj) = (p.first[q] as usize, p.second[q] as usize);
         let n = direction(position, fi, fj, p.distance[q]);

@@ -215,8 +215,12 @@ impl Brick {
 
 /// Nearest-neighbour pairs of the automata of a sample, in flat arrays.
 ///
-/// `first[p] < second[p]`, pairs sorted by (first, second). `site_pairs[offsets[a]..offsets[a+1]]`
-/// are the pair ids of automaton `a` in ascending order.
+/// `first[p] < second[p]`, pairs sorted by (first, second). The pairs of automaton `a`, in
+/// ascending id ([`PairList::pairs_of`]), are those where it is `second`, listed in
+/// `second_pairs[second_start[a]..second_start[a + 1]]`, then those where it is `first`, which
+/// the sort makes the contiguous ids `first_start[a]..first_start[a + 1]` (each pair (h, a)
+/// with h < a lies in h's range, before a's). Listing only the `second` side halves the
+/// adjacency: 4 bytes per pair instead of 8.
 ///
 /// The arrays never change once built, and they are shared (`Arc`) rather than copied: the
 /// simulation state that a sample is turned into holds the same arrays, so a run keeps one pair
@@ -225,8 +229,36 @@ impl Brick {
 pub struct PairList {
     pub first: Arc<[u32]>,
     pub second: Arc<[u32]>,
-    pub offsets: Arc<[u32]>,
-    pub site_pairs: Arc<[u32]>,
+    pub first_start: Arc<[u32]>,
+    pub second_start: Arc<[u32]>,
+    pub second_pairs: Arc<[u32]>,
+}
+
+/// The half adjacency of pairs sorted by `first` over `n` automata: `(first_start,
+/// second_start, second_pairs)` of [`PairList`]. None when the pairs are not sorted by `first`
+/// or name an automaton ≥ n.
+pub fn half_csr(n: usize, first: &[u32], second: &[u32]) -> Option<(Vec<u32>, Vec<u32>, Vec<u32>)> {
+    if first.windows(2).any(|w| w[0] > w[1]) || first.iter().chain(second).any(|&a| a as usize >= n)
+    {
+        return None;
+    }
+    let mut first_start = vec![0u32; n + 1];
+    let mut second_start = vec![0u32; n + 1];
+    for (&a, &b) in first.iter().zip(second) {
+        first_start[a as usize + 1] += 1;
+        second_start[b as usize + 1] += 1;
+    }
+    for a in 0..n {
+        first_start[a + 1] += first_start[a];
+        second_start[a + 1] += second_start[a];
+    }
+    let mut fill = second_start.clone();
+    let mut second_pairs = vec![0u32; second.len()];
+    for (p, &b) in second.iter().enumerate() {
+        second_pairs[fill[b as usize] as usize] = p as u32;
+        fill[b as usize] += 1;
+    }
+    Some((first_start, second_start, second_pairs))
 }
 
 /// The CSR of pairs `(first[p], second[p])` over `n` automata, in any pair order: the pairs of
@@ -255,15 +287,19 @@ pub fn csr(n: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) -> (Vec<u3
 }
 
 impl PairList {
-    /// Builds the pair arrays and the CSR from sorted, deduplicated edges over `n` automata.
-    pub fn from_sorted_edges(n: usize, edges: &[(u32, u32)]) -> PairList {
-        let (offsets, site_pairs) = csr(n, edges.iter().copied());
-        PairList {
-            first: edges.iter().map(|e| e.0).collect(),
-            second: edges.iter().map(|e| e.1).collect(),
-            offsets: offsets.into(),
-            site_pairs: site_pairs.into(),
-        }
+    /// Builds the pair arrays and their adjacency from sorted, deduplicated edges over `n`
+    /// automata; None when they are not sorted by `first` or name an automaton ≥ n.
+    pub fn from_sorted_edges(n: usize, edges: &[(u32, u32)]) -> Option<PairList> {
+        let first: Vec<u32> = edges.iter().map(|e| e.0).collect();
+        let second: Vec<u32> = edges.iter().map(|e| e.1).collect();
+        let (first_start, second_start, second_pairs) = half_csr(n, &first, &second)?;
+        Some(PairList {
+            first: first.into(),
+            second: second.into(),
+            first_start: first_start.into(),
+            second_start: second_start.into(),
+            second_pairs: second_pairs.into(),
+        })
     }
 
     pub fn len(&self) -> usize {
@@ -275,8 +311,20 @@ impl PairList {
     }
 
     /// The pair ids of automaton `a`, ascending.
-    pub fn pairs_of(&self, a: u32) -> &[u32] {
-        &self.site_pairs[self.offsets[a as usize] as usize..self.offsets[a as usize + 1] as usize]
+    pub fn pairs_of(&self, a: u32) -> impl Iterator<Item = u32> + '_ {
+        let a = a as usize;
+        let as_second = self.second_start[a] as usize..self.second_start[a + 1] as usize;
+        self.second_pairs[as_second]
+            .iter()
+            .copied()
+            .chain(self.first_start[a]..self.first_start[a + 1])
+    }
+
+    /// The number of pairs of automaton `a`.
+    pub fn count_of(&self, a: u32) -> usize {
+        let a = a as usize;
+        (self.second_start[a + 1] - self.second_start[a] + self.first_start[a + 1]
+            - self.first_start[a]) as usize
     }
 
     /// The other automaton of pair `p` seen from `a`.

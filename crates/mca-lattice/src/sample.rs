@@ -204,7 +204,8 @@ impl Sample {
             .map(|&(a, b)| (new_id[a as usize], new_id[b as usize]))
             .collect();
         // renumbering is monotone, so the kept edges stay sorted with first < second
-        let pairs = PairList::from_sorted_edges(lattice.len(), &kept_edges);
+        let pairs = PairList::from_sorted_edges(lattice.len(), &kept_edges)
+            .expect("the brick's edges are sorted and renumbered monotonically");
         let positions = lattice.iter().map(|&ijk| brick.position(ijk)).collect();
         let layer_members = |k: i32| -> Vec<u32> {
             (0..lattice.len() as u32)

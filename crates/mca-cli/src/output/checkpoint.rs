@@ -41,7 +41,7 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.mca";
 
 const MAGIC: &str = "MCA-CHECKPOINT";
 /// The layout version of the header and payload; raised when either changes.
-const FORMAT: u32 = 6;
+const FORMAT: u32 = 7;
 /// The header is a few short lines; anything longer is not a checkpoint.
 const MAX_HEADER_BYTES: usize = 1024;
 

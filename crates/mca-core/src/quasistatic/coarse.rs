@@ -175,8 +175,7 @@ impl Coarse {
             for i in 0..n {
                 w.clear();
                 let mut sum_a = 0.0;
-                for kk in op.offsets[i] as usize..op.offsets[i + 1] as usize {
-                    let q = op.site_pairs[kk] as usize;
+                for q in op.pairs_of(i) {
                     let a_p = op.area_factor[q];
                     sum_a += a_p;
                     // b_p = n·(u_second − u_first), n from first to second

@@ -26,8 +26,10 @@ pub struct StaticOperator {
     pub(super) n: usize,
     pub(super) first: std::sync::Arc<[u32]>,
     pub(super) second: std::sync::Arc<[u32]>,
-    pub(super) offsets: std::sync::Arc<[u32]>,
-    pub(super) site_pairs: std::sync::Arc<[u32]>,
+    /// The sample's half adjacency (shared): see [`StaticOperator::pairs_of`].
+    first_start: std::sync::Arc<[u32]>,
+    second_start: std::sync::Arc<[u32]>,
+    second_pairs: std::sync::Arc<[u32]>,
     pub(super) normal: Vec<[f64; 3]>,
     pub(super) half_r: Vec<f64>,
     /// S_p (m²) and a_p = S_p / S_0.
@@ -36,8 +38,9 @@ pub struct StaticOperator {
     /// h_i = 3 V_i / (R S_0) and the diagonal of H' = H − ½ D P A Pᵀ.
     pub(super) h: Vec<f64>,
     pub(super) inner_diag: Vec<f64>,
-    /// Aligned with `site_pairs`: the other automaton of each pair and its a_p (the inner
-    /// solve streams these instead of looking the pairs up).
+    /// Per automaton and pair, in the order of [`StaticOperator::pairs_of`] (automaton i's
+    /// entries from [`StaticOperator::slots`]`(i)`): the other automaton and the pair's a_p (the
+    /// inner solve streams these instead of looking the pairs up).
     pub(super) neighbour: Vec<u32>,
     pub(super) neighbour_weight: Vec<f64>,
     pub(super) radius: f64,
@@ -86,6 +89,9 @@ impl StaticOperator {
         let radius = state.radius;
         let normal_k = normal::linear_stiffness(material, radius);
         let area_factor: Vec<f64> = p.area.iter().map(|s| s / s0).collect();
+        // built from a fresh state of the sample: no appended pairs, so the half adjacency
+        // lists every pair
+        debug_assert!(p.appended_pairs.is_empty());
         let h: Vec<f64> = state
             .automata
             .volume
@@ -94,28 +100,26 @@ impl StaticOperator {
             .collect();
         let inner_diag = (0..n)
             .map(|i| {
-                let sum_a: f64 = p.site_pairs[p.offsets[i] as usize..p.offsets[i + 1] as usize]
-                    .iter()
-                    .map(|&q| area_factor[q as usize])
-                    .sum();
+                let sum_a: f64 = p.pairs_of(i).map(|q| area_factor[q]).sum();
                 h[i] - normal_k.half_d * sum_a
             })
             .collect();
-        let mut neighbour = vec![0u32; p.site_pairs.len()];
-        let mut neighbour_weight = vec![0.0; p.site_pairs.len()];
+        // every pair twice, automaton by automaton in the order of `pairs_of`
+        let mut neighbour = Vec::with_capacity(2 * p.first.len());
+        let mut neighbour_weight = Vec::with_capacity(2 * p.first.len());
         for i in 0..n {
-            for k in p.offsets[i] as usize..p.offsets[i + 1] as usize {
-                let q = p.site_pairs[k] as usize;
-                neighbour[k] = p.first[q] + p.second[q] - i as u32;
-                neighbour_weight[k] = area_factor[q];
+            for q in p.pairs_of(i) {
+                neighbour.push(p.first[q] + p.second[q] - i as u32);
+                neighbour_weight.push(area_factor[q]);
             }
         }
         StaticOperator {
             n,
             first: p.first.clone(),
             second: p.second.clone(),
-            offsets: p.offsets.clone(),
-            site_pairs: p.site_pairs.clone(),
+            first_start: p.first_start.clone(),
+            second_start: p.second_start.clone(),
+            second_pairs: p.second_pairs.clone(),
             normal: (0..p.first.len())
                 .map(|q| state.pair_direction(q))
                 .collect(),
@@ -214,9 +218,37 @@ impl StaticOperator {
         }
     }
 
+    /// The pair ids of automaton `i`, ascending: those where it is `second`, then those where
+    /// it is `first` (a contiguous range, the pairs being sorted by `first`).
     #[inline(always)]
-    pub(super) fn pair_range(&self, i: usize) -> &[u32] {
-        &self.site_pairs[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    pub(super) fn pairs_of(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        let as_second = self.second_start[i] as usize..self.second_start[i + 1] as usize;
+        self.second_pairs[as_second]
+            .iter()
+            .map(|&q| q as usize)
+            .chain(self.first_start[i] as usize..self.first_start[i + 1] as usize)
+    }
+
+    /// Calls `f(q, is_first)` for the pair ids q of automaton `i` in the order of
+    /// [`StaticOperator::pairs_of`], as two plain loops (the CG's gathers run through here: a
+    /// chained iterator cost them 14 % of the static solve's time).
+    #[inline(always)]
+    pub(super) fn for_pairs_of(&self, i: usize, mut f: impl FnMut(usize, bool)) {
+        let as_second = self.second_start[i] as usize..self.second_start[i + 1] as usize;
+        for &q in &self.second_pairs[as_second] {
+            f(q as usize, false);
+        }
+        for q in self.first_start[i] as usize..self.first_start[i + 1] as usize {
+            f(q, true);
+        }
+    }
+
+    /// Automaton `i`'s entries in `neighbour` and `neighbour_weight`: those of the automata
+    /// before it number twice their pairs, `second_start[i] + first_start[i]`.
+    #[inline(always)]
+    pub(super) fn slots(&self, i: usize) -> std::ops::Range<usize> {
+        let at = |a: usize| (self.second_start[a] + self.first_start[a]) as usize;
+        at(i)..at(i + 1)
     }
 
     /// The local element response of pair `q` with D = 0: for end dofs x = (u_i, w_i, u_j, w_j)
@@ -294,9 +326,7 @@ impl StaticOperator {
                     for (m, r) in out.iter_mut().enumerate() {
                         let i = c * CHUNK + m;
                         let mut s = 0.0;
-                        for &q in self.pair_range(i) {
-                            s += self.area_factor[q as usize] * b[q as usize];
-                        }
+                        self.for_pairs_of(i, |q, _| s += self.area_factor[q] * b[q]);
                         *r = self.g_over_r * s;
                     }
                 });
@@ -331,11 +361,10 @@ impl StaticOperator {
                     let i = c * CHUNK + m;
                     let mut f = [0.0; 3];
                     let mut t = [0.0; 3];
-                    for &q in self.pair_range(i) {
-                        let q = q as usize;
+                    self.for_pairs_of(i, |q, is_first| {
                         let fp = [pair[q][0], pair[q][1], pair[q][2]];
                         let sm = [pair[q][3], pair[q][4], pair[q][5]];
-                        if self.first[q] as usize == i {
+                        if is_first {
                             f = add(f, fp);
                             t = add(t, sm);
                         } else {
@@ -343,7 +372,7 @@ impl StaticOperator {
                             t = sub(t, sm);
                         }
                         t = add(t, scale(cross(self.normal[q], fp), self.half_r[q]));
-                    }
+                    });
                     for k in 0..3 {
                         yi[k] = -f[k];
                         yi[3 + k] = -t[k] * inv_r;

@@ -27,8 +27,7 @@ impl StaticOperator {
                     let wi = [e[3], e[4], e[5]];
                     let mut f = [0.0; 3];
                     let mut t = [0.0; 3];
-                    for &q in self.pair_range(i) {
-                        let q = q as usize;
+                    for q in self.pairs_of(i) {
                         let n = self.normal[q];
                         let is_first = self.first[q] as usize == i;
                         // only automaton i is displaced

@@ -37,7 +37,7 @@ pub fn try_fcc(
 /// real brick, then overwritten.
 pub fn custom(positions: Vec<[f64; 3]>, edges: &[(u32, u32)]) -> Sample {
     let mut s = fcc(2.0, 2.0, 0.0, 1);
-    s.pairs = PairList::from_sorted_edges(positions.len(), edges);
+    s.pairs = PairList::from_sorted_edges(positions.len(), edges).expect("sorted edges");
     s.positions = positions;
     s.bottom.clear();
     s.top.clear();

@@ -41,7 +41,7 @@ fn interior_sites_have_full_coordination_and_counts_match_geometry() {
         for a in 0..s.len() as u32 {
             let ijk = s.lattice_coordinates(a as usize);
             let interior = (0..3).all(|k| ijk[k] > 0 && ijk[k] < ext[k] - 1);
-            let n = s.pairs.pairs_of(a).len();
+            let n = s.pairs.count_of(a);
             pair_count_sum += n;
             if interior {
                 assert_eq!(n, packing.coordination(), "{packing:?} site {ijk:?}");
@@ -203,13 +203,21 @@ proptest! {
                     prop_assert!((pl.first[p - 1], pl.second[p - 1]) < (pl.first[p], pl.second[p]));
                 }
                 // the pair appears in the lists of both its automata
-                prop_assert!(pl.pairs_of(pl.first[p]).contains(&(p as u32)));
-                prop_assert!(pl.pairs_of(pl.second[p]).contains(&(p as u32)));
+                prop_assert!(pl.pairs_of(pl.first[p]).any(|q| q == p as u32));
+                prop_assert!(pl.pairs_of(pl.second[p]).any(|q| q == p as u32));
                 prop_assert_eq!(pl.other(p as u32, pl.first[p]), pl.second[p]);
             }
+            // the half adjacency lists each automaton's pairs as the full CSR does, in order
+            let (offsets, site_pairs) = mca_lattice::csr(
+                s.len(),
+                pl.first.iter().copied().zip(pl.second.iter().copied()),
+            );
             for a in 0..s.len() as u32 {
-                let list = pl.pairs_of(a);
-                prop_assert!(list.windows(2).all(|w| w[0] < w[1]), "CSR lists ascend");
+                let list: Vec<u32> = pl.pairs_of(a).collect();
+                let full = &site_pairs[offsets[a as usize] as usize..offsets[a as usize + 1] as usize];
+                prop_assert_eq!(&list[..], full);
+                prop_assert!(list.windows(2).all(|w| w[0] < w[1]), "the lists ascend");
+                prop_assert_eq!(pl.count_of(a), list.len());
                 prop_assert!(list.len() <= packing.coordination());
             }
         }
@@ -238,4 +246,15 @@ proptest! {
             prop_assert!(after <= before);
         }
     }
+}
+
+/// The half adjacency needs the pairs sorted by `first`: unsorted edges, or an automaton
+/// outside the sample, are refused rather than listed wrongly.
+#[test]
+fn pair_lists_refuse_unsorted_edges_and_foreign_automata() {
+    assert!(mca_lattice::PairList::from_sorted_edges(3, &[(0, 1), (1, 2), (0, 2)]).is_none());
+    assert!(mca_lattice::PairList::from_sorted_edges(2, &[(0, 2)]).is_none());
+    let pl = mca_lattice::PairList::from_sorted_edges(3, &[(0, 1), (0, 2), (1, 2)]).unwrap();
+    assert_eq!(pl.pairs_of(2).collect::<Vec<_>>(), [1, 2]);
+    assert_eq!(pl.pairs_of(1).collect::<Vec<_>>(), [0, 2]);
 }
