@@ -513,9 +513,7 @@ impl Simulation {
         let (np, op) = (&new.pairs, &old.pairs);
         let m = op.first.len();
         // the sample's adjacency never changes; the appended pairs bring their own
-        let same_sample_adjacency = np.first_start == op.first_start
-            && np.second_start == op.second_start
-            && np.second_pairs == op.second_pairs;
+        let same_sample_adjacency = np.adjacency == op.adjacency;
         let same_topology = np.first == op.first
             && np.second == op.second
             && np.appended_start == op.appended_start
@@ -541,9 +539,7 @@ impl Simulation {
         }
         let mut state = snapshot.state;
         // keep the arrays shared with the sample instead of holding the snapshot's copy
-        state.pairs.first_start = op.first_start.clone();
-        state.pairs.second_start = op.second_start.clone();
-        state.pairs.second_pairs = op.second_pairs.clone();
+        state.pairs.adjacency = op.adjacency.clone();
         if same_topology {
             state.pairs.first = op.first.clone();
             state.pairs.second = op.second.clone();

@@ -12,7 +12,7 @@
 
 use std::sync::Arc;
 
-use mca_lattice::Sample;
+use mca_lattice::{HalfAdjacency, Sample};
 
 use crate::error::CoreError;
 use crate::material::Material;
@@ -82,12 +82,8 @@ pub struct Automata {
 pub struct Pairs {
     pub first: Arc<[u32]>,
     pub second: Arc<[u32]>,
-    /// The sample's half adjacency (`mca_lattice::PairList`): the sample's pairs of automaton a
-    /// as `second` are `second_pairs[second_start[a]..second_start[a + 1]]`, those as `first`
-    /// the ids `first_start[a]..first_start[a + 1]`. [`Pairs::pairs_of`] lists them all.
-    pub first_start: Arc<[u32]>,
-    pub second_start: Arc<[u32]>,
-    pub second_pairs: Arc<[u32]>,
+    /// The sample's pairs of each automaton (the sample's own, shared).
+    pub adjacency: HalfAdjacency,
     /// The pairs the new-contact search appended (ids from `sample_pairs` on, in no order of
     /// `first`), as a full CSR: those of automaton a are
     /// `appended_pairs[appended_start[a]..appended_start[a + 1]]`, ascending. Empty without
@@ -138,7 +134,7 @@ impl Pairs {
         }
         // the only fallible part first, so that a refusal leaves the pairs as they were
         self.area.extend(area, new.len())?;
-        let n = self.first_start.len() - 1;
+        let n = self.adjacency.first_start.len() - 1;
         let first: Vec<u32> = self
             .first
             .iter()
@@ -181,15 +177,12 @@ impl Pairs {
     /// where it is `first`, then the appended ones.
     #[inline(always)]
     pub fn pairs_of(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
-        let as_second = self.second_start[i] as usize..self.second_start[i + 1] as usize;
         let appended = match self.appended_start.get(i..i + 2) {
             Some(&[lo, hi]) => &self.appended_pairs[lo as usize..hi as usize],
             _ => &[][..],
         };
-        self.second_pairs[as_second]
-            .iter()
-            .map(|&q| q as usize)
-            .chain(self.first_start[i] as usize..self.first_start[i + 1] as usize)
+        self.adjacency
+            .pairs_of(i)
             .chain(appended.iter().map(|&q| q as usize))
     }
 }
@@ -224,9 +217,9 @@ impl State {
             });
         }
         if pl.first.len() != pl.second.len()
-            || pl.first_start.len() != n + 1
-            || pl.second_start.len() != n + 1
-            || pl.second_pairs.len() != pl.len()
+            || pl.adjacency.first_start.len() != n + 1
+            || pl.adjacency.second_start.len() != n + 1
+            || pl.adjacency.second_pairs.len() != pl.len()
             || pl.first.windows(2).any(|w| w[0] > w[1])
         {
             return Err(CoreError::BadSample {
@@ -304,9 +297,7 @@ impl State {
         let pairs = Pairs {
             first: pl.first.clone(),
             second: pl.second.clone(),
-            first_start: pl.first_start.clone(),
-            second_start: pl.second_start.clone(),
-            second_pairs: pl.second_pairs.clone(),
+            adjacency: pl.adjacency.clone(),
             appended_start: Vec::new(),
             appended_pairs: Vec::new(),
             state: vec![PairState::Bonded; np],
@@ -416,9 +407,7 @@ impl State {
             + a.group.capacity()
             + u(&p.first)
             + u(&p.second)
-            + u(&p.first_start)
-            + u(&p.second_start)
-            + u(&p.second_pairs)
+            + p.adjacency.memory_bytes()
             + 4 * (p.appended_start.capacity() + p.appended_pairs.capacity())
             + p.state.capacity()
             + f(&p.distance)

@@ -215,12 +215,8 @@ impl Brick {
 
 /// Nearest-neighbour pairs of the automata of a sample, in flat arrays.
 ///
-/// `first[p] < second[p]`, pairs sorted by (first, second). The pairs of automaton `a`, in
-/// ascending id ([`PairList::pairs_of`]), are those where it is `second`, listed in
-/// `second_pairs[second_start[a]..second_start[a + 1]]`, then those where it is `first`, which
-/// the sort makes the contiguous ids `first_start[a]..first_start[a + 1]` (each pair (h, a)
-/// with h < a lies in h's range, before a's). Listing only the `second` side halves the
-/// adjacency: 4 bytes per pair instead of 8.
+/// `first[p] < second[p]`, pairs sorted by (first, second); `adjacency` lists each automaton's
+/// pairs ([`HalfAdjacency`]).
 ///
 /// The arrays never change once built, and they are shared (`Arc`) rather than copied: the
 /// simulation state that a sample is turned into holds the same arrays, so a run keeps one pair
@@ -229,36 +225,101 @@ impl Brick {
 pub struct PairList {
     pub first: Arc<[u32]>,
     pub second: Arc<[u32]>,
+    pub adjacency: HalfAdjacency,
+}
+
+/// The pairs of each automaton, for pairs sorted by `first`: those where automaton `a` is
+/// `second`, listed in `second_pairs[second_start[a]..second_start[a + 1]]`, then those where it
+/// is `first`, which the sort makes the contiguous ids `first_start[a]..first_start[a + 1]`
+/// (each pair (h, a) with h < a lies in h's range, before a's). Together they are a's pairs in
+/// ascending id ([`HalfAdjacency::pairs_of`]). Listing only the `second` side halves a CSR: 4
+/// bytes per pair instead of 8.
+#[derive(Debug, Clone, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct HalfAdjacency {
     pub first_start: Arc<[u32]>,
     pub second_start: Arc<[u32]>,
     pub second_pairs: Arc<[u32]>,
 }
 
-/// The half adjacency of pairs sorted by `first` over `n` automata: `(first_start,
-/// second_start, second_pairs)` of [`PairList`]. None when the pairs are not sorted by `first`
-/// or name an automaton ≥ n.
-pub fn half_csr(n: usize, first: &[u32], second: &[u32]) -> Option<(Vec<u32>, Vec<u32>, Vec<u32>)> {
-    if first.windows(2).any(|w| w[0] > w[1]) || first.iter().chain(second).any(|&a| a as usize >= n)
-    {
-        return None;
+impl HalfAdjacency {
+    /// The adjacency of the pairs (`first`, `second`) over `n` automata; None when they are not
+    /// sorted by `first` or name an automaton ≥ n.
+    pub fn new(n: usize, first: &[u32], second: &[u32]) -> Option<HalfAdjacency> {
+        if first.len() != second.len()
+            || first.windows(2).any(|w| w[0] > w[1])
+            || first.iter().chain(second).any(|&a| a as usize >= n)
+        {
+            return None;
+        }
+        let mut first_start = vec![0u32; n + 1];
+        let mut second_start = vec![0u32; n + 1];
+        for (&a, &b) in first.iter().zip(second) {
+            first_start[a as usize + 1] += 1;
+            second_start[b as usize + 1] += 1;
+        }
+        for a in 0..n {
+            first_start[a + 1] += first_start[a];
+            second_start[a + 1] += second_start[a];
+        }
+        let mut fill = second_start.clone();
+        let mut second_pairs = vec![0u32; second.len()];
+        for (p, &b) in second.iter().enumerate() {
+            second_pairs[fill[b as usize] as usize] = p as u32;
+            fill[b as usize] += 1;
+        }
+        Some(HalfAdjacency {
+            first_start: first_start.into(),
+            second_start: second_start.into(),
+            second_pairs: second_pairs.into(),
+        })
     }
-    let mut first_start = vec![0u32; n + 1];
-    let mut second_start = vec![0u32; n + 1];
-    for (&a, &b) in first.iter().zip(second) {
-        first_start[a as usize + 1] += 1;
-        second_start[b as usize + 1] += 1;
+
+    /// The pair ids of automaton `a`, ascending.
+    #[inline(always)]
+    pub fn pairs_of(&self, a: usize) -> impl Iterator<Item = usize> + '_ {
+        self.second_pairs[self.second_range(a)]
+            .iter()
+            .map(|&q| q as usize)
+            .chain(self.first_start[a] as usize..self.first_start[a + 1] as usize)
     }
-    for a in 0..n {
-        first_start[a + 1] += first_start[a];
-        second_start[a + 1] += second_start[a];
+
+    /// Calls `f(q, is_first)` for the pair ids q of automaton `a`, ascending, as two plain
+    /// loops (faster than [`HalfAdjacency::pairs_of`]'s chained iterator in hot gathers);
+    /// `is_first` says whether `a` is the pair's `first`.
+    #[inline(always)]
+    pub fn for_pairs_of(&self, a: usize, mut f: impl FnMut(usize, bool)) {
+        for &q in &self.second_pairs[self.second_range(a)] {
+            f(q as usize, false);
+        }
+        for q in self.first_start[a] as usize..self.first_start[a + 1] as usize {
+            f(q, true);
+        }
     }
-    let mut fill = second_start.clone();
-    let mut second_pairs = vec![0u32; second.len()];
-    for (p, &b) in second.iter().enumerate() {
-        second_pairs[fill[b as usize] as usize] = p as u32;
-        fill[b as usize] += 1;
+
+    /// The number of pairs of automaton `a`.
+    pub fn count_of(&self, a: usize) -> usize {
+        self.slots(a).len()
     }
-    Some((first_start, second_start, second_pairs))
+
+    /// Automaton `a`'s entries in an array that lists every pair under both of its automata,
+    /// automaton by automaton in the order of [`HalfAdjacency::pairs_of`]: the automata before
+    /// it hold twice their pairs, `second_start[a] + first_start[a]` entries.
+    #[inline(always)]
+    pub fn slots(&self, a: usize) -> std::ops::Range<usize> {
+        let at = |a: usize| (self.second_start[a] + self.first_start[a]) as usize;
+        at(a)..at(a + 1)
+    }
+
+    /// Bytes held by its arrays.
+    pub fn memory_bytes(&self) -> usize {
+        4 * (self.first_start.len() + self.second_start.len() + self.second_pairs.len())
+    }
+
+    #[inline(always)]
+    fn second_range(&self, a: usize) -> std::ops::Range<usize> {
+        self.second_start[a] as usize..self.second_start[a + 1] as usize
+    }
 }
 
 /// The CSR of pairs `(first[p], second[p])` over `n` automata, in any pair order: the pairs of
@@ -292,13 +353,11 @@ impl PairList {
     pub fn from_sorted_edges(n: usize, edges: &[(u32, u32)]) -> Option<PairList> {
         let first: Vec<u32> = edges.iter().map(|e| e.0).collect();
         let second: Vec<u32> = edges.iter().map(|e| e.1).collect();
-        let (first_start, second_start, second_pairs) = half_csr(n, &first, &second)?;
+        let adjacency = HalfAdjacency::new(n, &first, &second)?;
         Some(PairList {
             first: first.into(),
             second: second.into(),
-            first_start: first_start.into(),
-            second_start: second_start.into(),
-            second_pairs: second_pairs.into(),
+            adjacency,
         })
     }
 
@@ -312,19 +371,12 @@ impl PairList {
 
     /// The pair ids of automaton `a`, ascending.
     pub fn pairs_of(&self, a: u32) -> impl Iterator<Item = u32> + '_ {
-        let a = a as usize;
-        let as_second = self.second_start[a] as usize..self.second_start[a + 1] as usize;
-        self.second_pairs[as_second]
-            .iter()
-            .copied()
-            .chain(self.first_start[a]..self.first_start[a + 1])
+        self.adjacency.pairs_of(a as usize).map(|q| q as u32)
     }
 
     /// The number of pairs of automaton `a`.
     pub fn count_of(&self, a: u32) -> usize {
-        let a = a as usize;
-        (self.second_start[a + 1] - self.second_start[a] + self.first_start[a + 1]
-            - self.first_start[a]) as usize
+        self.adjacency.count_of(a as usize)
     }
 
     /// The other automaton of pair `p` seen from `a`.

@@ -22,7 +22,7 @@ mod error;
 mod packing;
 mod sample;
 
-pub use brick::{Brick, BrickSpec, MAX_DIAMETER_M, MIN_DIAMETER_M, PairList, csr, half_csr};
+pub use brick::{Brick, BrickSpec, HalfAdjacency, MAX_DIAMETER_M, MIN_DIAMETER_M, PairList, csr};
 pub use error::LatticeError;
 pub use packing::Packing;
 pub use sample::{PoreReport, PoreSpec, Sample, SampleReport};

@@ -175,7 +175,7 @@ impl Coarse {
             for i in 0..n {
                 w.clear();
                 let mut sum_a = 0.0;
-                for q in op.pairs_of(i) {
+                for q in op.adjacency.pairs_of(i) {
                     let a_p = op.area_factor[q];
                     sum_a += a_p;
                     // b_p = n·(u_second − u_first), n from first to second

@@ -33,7 +33,7 @@ impl StaticOperator {
                 let mut yq = 0.0;
                 for (m, oi) in o.iter_mut().enumerate() {
                     let i = c * CHUNK + m;
-                    let std::ops::Range { start: lo, end: hi } = self.slots(i);
+                    let std::ops::Range { start: lo, end: hi } = self.adjacency.slots(i);
                     let mut s = 0.0;
                     for (&w, &j) in self.neighbour_weight[lo..hi]
                         .iter()

@@ -26,10 +26,8 @@ pub struct StaticOperator {
     pub(super) n: usize,
     pub(super) first: std::sync::Arc<[u32]>,
     pub(super) second: std::sync::Arc<[u32]>,
-    /// The sample's half adjacency (shared): see [`StaticOperator::pairs_of`].
-    first_start: std::sync::Arc<[u32]>,
-    second_start: std::sync::Arc<[u32]>,
-    second_pairs: std::sync::Arc<[u32]>,
+    /// The sample's pairs of each automaton (shared).
+    pub(super) adjacency: mca_lattice::HalfAdjacency,
     pub(super) normal: Vec<[f64; 3]>,
     pub(super) half_r: Vec<f64>,
     /// S_p (m²) and a_p = S_p / S_0.
@@ -38,9 +36,9 @@ pub struct StaticOperator {
     /// h_i = 3 V_i / (R S_0) and the diagonal of H' = H − ½ D P A Pᵀ.
     pub(super) h: Vec<f64>,
     pub(super) inner_diag: Vec<f64>,
-    /// Per automaton and pair, in the order of [`StaticOperator::pairs_of`] (automaton i's
-    /// entries from [`StaticOperator::slots`]`(i)`): the other automaton and the pair's a_p (the
-    /// inner solve streams these instead of looking the pairs up).
+    /// Per automaton and pair, in the order of `adjacency.pairs_of` (automaton i's entries at
+    /// `adjacency.slots(i)`): the other automaton and the pair's a_p (the inner solve streams
+    /// these instead of looking the pairs up).
     pub(super) neighbour: Vec<u32>,
     pub(super) neighbour_weight: Vec<f64>,
     pub(super) radius: f64,
@@ -117,9 +115,7 @@ impl StaticOperator {
             n,
             first: p.first.clone(),
             second: p.second.clone(),
-            first_start: p.first_start.clone(),
-            second_start: p.second_start.clone(),
-            second_pairs: p.second_pairs.clone(),
+            adjacency: p.adjacency.clone(),
             normal: (0..p.first.len())
                 .map(|q| state.pair_direction(q))
                 .collect(),
@@ -218,39 +214,6 @@ impl StaticOperator {
         }
     }
 
-    /// The pair ids of automaton `i`, ascending: those where it is `second`, then those where
-    /// it is `first` (a contiguous range, the pairs being sorted by `first`).
-    #[inline(always)]
-    pub(super) fn pairs_of(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
-        let as_second = self.second_start[i] as usize..self.second_start[i + 1] as usize;
-        self.second_pairs[as_second]
-            .iter()
-            .map(|&q| q as usize)
-            .chain(self.first_start[i] as usize..self.first_start[i + 1] as usize)
-    }
-
-    /// Calls `f(q, is_first)` for the pair ids q of automaton `i` in the order of
-    /// [`StaticOperator::pairs_of`], as two plain loops (the CG's gathers run through here: a
-    /// chained iterator cost them 14 % of the static solve's time).
-    #[inline(always)]
-    pub(super) fn for_pairs_of(&self, i: usize, mut f: impl FnMut(usize, bool)) {
-        let as_second = self.second_start[i] as usize..self.second_start[i + 1] as usize;
-        for &q in &self.second_pairs[as_second] {
-            f(q as usize, false);
-        }
-        for q in self.first_start[i] as usize..self.first_start[i + 1] as usize {
-            f(q, true);
-        }
-    }
-
-    /// Automaton `i`'s entries in `neighbour` and `neighbour_weight`: those of the automata
-    /// before it number twice their pairs, `second_start[i] + first_start[i]`.
-    #[inline(always)]
-    pub(super) fn slots(&self, i: usize) -> std::ops::Range<usize> {
-        let at = |a: usize| (self.second_start[a] + self.first_start[a]) as usize;
-        at(i)..at(i + 1)
-    }
-
     /// The local element response of pair `q` with D = 0: for end dofs x = (u_i, w_i, u_j, w_j)
     /// (w = R θ), the 12 generalised forces (−F, −T_i/R, F, −T_j/R) with the torques of the
     /// contact force at the contact point (q n × F) added to ±S μ. One column of the element
@@ -326,7 +289,8 @@ impl StaticOperator {
                     for (m, r) in out.iter_mut().enumerate() {
                         let i = c * CHUNK + m;
                         let mut s = 0.0;
-                        self.for_pairs_of(i, |q, _| s += self.area_factor[q] * b[q]);
+                        self.adjacency
+                            .for_pairs_of(i, |q, _| s += self.area_factor[q] * b[q]);
                         *r = self.g_over_r * s;
                     }
                 });
@@ -361,7 +325,7 @@ impl StaticOperator {
                     let i = c * CHUNK + m;
                     let mut f = [0.0; 3];
                     let mut t = [0.0; 3];
-                    self.for_pairs_of(i, |q, is_first| {
+                    self.adjacency.for_pairs_of(i, |q, is_first| {
                         let fp = [pair[q][0], pair[q][1], pair[q][2]];
                         let sm = [pair[q][3], pair[q][4], pair[q][5]];
                         if is_first {

@@ -27,7 +27,7 @@ impl StaticOperator {
                     let wi = [e[3], e[4], e[5]];
                     let mut f = [0.0; 3];
                     let mut t = [0.0; 3];
-                    for q in self.pairs_of(i) {
+                    for q in self.adjacency.pairs_of(i) {
                         let n = self.normal[q];
                         let is_first = self.first[q] as usize == i;
                         // only automaton i is displaced
