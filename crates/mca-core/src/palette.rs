@@ -33,7 +33,7 @@ pub struct Palette {
 /// The serialised form of [`Palette`]: the table without its unused entries.
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone)]
-pub struct PaletteRepr {
+struct PaletteRepr {
     index: Vec<u8>,
     table: Vec<f64>,
 }
@@ -104,16 +104,6 @@ impl Palette {
                 .all(|(a, b)| a.to_bits() == b.to_bits())
     }
 
-    /// The index and the table as slices, for kernels: a copy held in a local keeps them in
-    /// registers where reads through the palette reload its fields at every entry.
-    #[inline(always)]
-    pub fn view(&self) -> PaletteView<'_> {
-        PaletteView {
-            index: &self.index,
-            table: &self.table,
-        }
-    }
-
     /// Bytes held: the index's capacity and the table.
     pub fn memory_bytes(&self) -> usize {
         self.index.capacity() + std::mem::size_of_val(&self.table)
@@ -143,21 +133,6 @@ impl std::ops::Index<usize> for Palette {
     #[inline(always)]
     fn index(&self, i: usize) -> &f64 {
         &self.table[self.index[i] as usize]
-    }
-}
-
-/// A [`Palette`] borrowed as its two slices (see [`Palette::view`]).
-#[derive(Debug, Clone, Copy)]
-pub struct PaletteView<'a> {
-    index: &'a [u8],
-    table: &'a [f64; PALETTE_SIZE],
-}
-
-impl PaletteView<'_> {
-    /// Entry `i`.
-    #[inline(always)]
-    pub fn get(self, i: usize) -> f64 {
-        self.table[self.index[i] as usize]
     }
 }
 

@@ -47,7 +47,7 @@ use crate::boundary::Prescribed;
 use crate::fracture::{Fracture, FractureCriterion};
 use crate::law::{CoulombContact, NormalLaw, Rotation, RotationLaw, ShearLaw};
 use crate::material::Material;
-use crate::palette::PaletteView;
+use crate::palette::Palette;
 use crate::state::{
     Automata, PairState, Pairs, State, add, cross, direction, dot, norm, scale, sub,
 };
@@ -228,7 +228,6 @@ pub(crate) fn step(
             let pred = Predictor1 {
                 a: automata,
                 p: pairs,
-                area: pairs.area.view(),
                 next_distance,
                 k,
                 radius,
@@ -403,7 +402,6 @@ fn distances(p: &mut Pairs, position: &[[f64; 3]], next_distance: &mut [f64]) {
 struct Predictor1<'a> {
     a: &'a Automata,
     p: &'a Pairs,
-    area: PaletteView<'a>,
     /// r^(n+1) of stage B (the state's `distance` is still r^n).
     next_distance: &'a [f64],
     k: &'a StepConstants,
@@ -416,17 +414,13 @@ impl Predictor1<'_> {
     /// over the pairs that interact (exact for a homogeneous strain of a full neighbourhood),
     /// into `mean_stress_increment`; `scratch` holds the sums of S_p meanwhile.
     fn first_pass(&self, mean_stress_increment: &mut [f64], scratch: &mut [f64]) {
-        let (p, next_distance, area) = (self.p, self.next_distance, self.area);
+        let (p, next_distance) = (self.p, self.next_distance);
         let summed = !self.blocks.is_empty();
         if summed {
             // Σ S_p Δr into the increments' buffer, Σ S_p (sample pairs) into the scratch
             self.add_pair_terms(
                 [&mut *mean_stress_increment, &mut *scratch],
-                &FirstPassTerms {
-                    p,
-                    area,
-                    next_distance,
-                },
+                &FirstPassTerms { p, next_distance },
             );
         }
         let (blocks, a, k, radius) = (self.blocks, self.a, self.k, self.radius);
@@ -445,7 +439,7 @@ impl Predictor1<'_> {
                     } else {
                         let (mut s, mut omega) = (0.0, 0.0);
                         for q in pairs_of(p, i) {
-                            if let Some((sdr, area)) = first_pass_term(p, area, next_distance, q) {
+                            if let Some((sdr, area)) = first_pass_term(p, next_distance, q) {
                                 s += sdr;
                                 // a new contact has no many-body term: it adds no coupling
                                 if q < p.sample_pairs {
@@ -523,7 +517,7 @@ impl Predictor1<'_> {
         if state != PairState::Bonded {
             sig = sig.min(0.0);
         }
-        let f = self.area.get(q) * sig * self.radius;
+        let f = p.area[q] * sig * self.radius;
         Some((
             f * (1.0 + p.strain_first[q] + de_ij),
             f * (1.0 + p.strain_second[q] + de_ji),
@@ -586,7 +580,6 @@ trait PairTerms<const K: usize>: Sync {
 /// Pass 1: S_p Δr and S_p of each pair that interacts, into Σ S_p Δr and Σ S_p.
 struct FirstPassTerms<'a> {
     p: &'a Pairs,
-    area: PaletteView<'a>,
     /// r^(n+1) of stage B.
     next_distance: &'a [f64],
 }
@@ -595,7 +588,7 @@ impl PairTerms<2> for FirstPassTerms<'_> {
     type Term = (f64, f64);
     #[inline(always)]
     fn terms(&self, q: usize) -> Option<((f64, f64), (f64, f64))> {
-        let t = first_pass_term(self.p, self.area, self.next_distance, q)?;
+        let t = first_pass_term(self.p, self.next_distance, q)?;
         Some((t, t))
     }
     #[inline(always)]
@@ -657,17 +650,12 @@ fn add_block_terms<const K: usize, T: PairTerms<K>>(
 /// Pass 1's terms of pair `q`: (S_p Δr, S_p) for a pair that interacts, None for an open one
 /// (`next_distance`: r^(n+1) of stage B).
 #[inline(always)]
-fn first_pass_term(
-    p: &Pairs,
-    area: PaletteView,
-    next_distance: &[f64],
-    q: usize,
-) -> Option<(f64, f64)> {
+fn first_pass_term(p: &Pairs, next_distance: &[f64], q: usize) -> Option<(f64, f64)> {
     // written out rather than through `bool::then`, whose closure was left out of line
     if p.state[q] == PairState::Open {
         return None;
     }
-    let area = area.get(q);
+    let area = p.area[q];
     Some((area * distance_increment(p, next_distance, q), area))
 }
 
@@ -818,7 +806,7 @@ fn pair_stage_views<'a>(
     let inputs = BlockInputs {
         first,
         second,
-        area: area.view(),
+        area,
         next_distance,
         pair: PairInputs {
             x: position,
@@ -1412,7 +1400,7 @@ impl<'a> PairSlices<'a> {
 struct BlockInputs<'a> {
     first: &'a [u32],
     second: &'a [u32],
-    area: PaletteView<'a>,
+    area: &'a Palette,
     next_distance: &'a [f64],
     pair: PairInputs<'a>,
 }
@@ -1501,7 +1489,7 @@ fn add_pairs(
     owns: impl Fn(usize) -> bool,
 ) {
     update_pairs(range, sl, p_off, inputs, |u| {
-        let sa = inputs.area.get(u.q);
+        let sa = inputs.area[u.q];
         let fp = force_of(sa, u.sig, u.tau, u.n);
         let sm_ = scale(u.mu, sa);
         let c = cross(u.n, fp);

@@ -275,7 +275,7 @@ fn fused_block(
         let (run, rest) = pairs.split(q_end - q);
         pairs = rest;
         update_pairs((q, q_end), run, q, inputs, |u: UpdatedPair| {
-            let sa = inputs.area.get(u.q);
+            let sa = inputs.area[u.q];
             let fp = force_of(sa, u.sig, u.tau, u.n);
             let sm_ = scale(u.mu, sa);
             let c = cross(u.n, fp);
