@@ -944,30 +944,38 @@ fn update_pair(
     } = s;
     let (x, xp, w, dsm, k) = (a.x, a.xp, a.w, a.dsm, a.k);
     let dt = k.dt;
-    let rv = sub(x[j], x[i]);
+    // The normal law and the three divisions first, in program order: they head the pair's
+    // longest dependency chain (Δε → the contact arms → the shear increment and the torques),
+    // and an out-of-order core starts them only once it has read this far. The values are the
+    // law's; an open pair, or one that opens below, discards the new strains and stress.
+    let state = *st;
+    // Δr from r^n and the gap before this stage changes them
+    let dr = increment_of(state, *rr, r, *rc);
+    // normal law (spec step 5); a new contact has no many-body term
+    let (dsm_i, dsm_j) = many_body_increments(q, a.sample_pairs, dsm, i, j);
+    let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm_i, dsm_j);
+    let s = *sig + dsig;
+    let (e_ij, e_ji) = (*eij + de_ij, *eji + de_ji);
+    // contact arms, rescaled so that q_ij + q_ji = r exactly (angular momentum)
+    let (qa, qb) = (1.0 + e_ij, 1.0 + e_ji);
+    let f = r / (qa + qb);
     // r^(n+1) computed by stage B (no second square root)
     let inv_r = 1.0 / r;
-    let n = scale(rv, inv_r);
-    // Δr from r^n and the gap before this stage changes them
-    let dr = increment_of(*st, *rr, r, *rc);
     // n^n as the previous step formed it: (x_j − x_i)/r^n of its positions
     let n_old = direction(xp, i, j, *rr);
+    let n = scale(sub(x[j], x[i]), inv_r);
     let dphi = cross(n_old, n);
     *rr = r;
-    if *st == PairState::Open {
+    if state == PairState::Open {
         *sig = 0.0;
         *tau = [0.0; 3];
         *mu = [0.0; 3];
         return (n, 0.5 * r);
     }
-    // normal law (spec step 5); a new contact has no many-body term
-    let (dsm_i, dsm_j) = many_body_increments(q, a.sample_pairs, dsm, i, j);
-    let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm_i, dsm_j);
-    let s = *sig + dsig;
-    *eij += de_ij;
-    *eji += de_ji;
+    *eij = e_ij;
+    *eji = e_ji;
     // a broken pair pulled into tension opens (spec step 6)
-    if *st == PairState::Contact && s > 0.0 {
+    if state == PairState::Contact && s > 0.0 {
         *st = PairState::Open;
         *rc = r;
         *sig = 0.0;
@@ -976,9 +984,6 @@ fn update_pair(
         return (n, 0.5 * r);
     }
     *sig = s;
-    // contact arms, rescaled so that q_ij + q_ji = r exactly (angular momentum)
-    let (qa, qb) = (1.0 + *eij, 1.0 + *eji);
-    let f = r / (qa + qb);
     let (q_ij, q_ji) = (qa * f, qb * f);
     // objective rotation of the histories with the pair (spec step 7)
     let dth_i = scale(w[i], dt);
@@ -996,7 +1001,7 @@ fn update_pair(
             .increment(r, inv_r, n_old, n, q_ij, q_ji, dth_i, dth_j),
     );
     u = add(u, k.rotation.increment(q_ij, q_ji, dth_i, dth_j));
-    if *st == PairState::Contact {
+    if state == PairState::Contact {
         (t, u) = k.contact.cap(s, t, u);
     }
     *tau = t;
