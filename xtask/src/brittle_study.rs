@@ -221,10 +221,6 @@ const VARIANTS: &[Variant] = &[
     },
 ];
 
-/// The study's brick, porosities and seeds per preset: (base, height, porosities, seeds,
-/// variants used).
-type Plan = (f64, f64, Vec<f64>, Vec<u64>, Vec<&'static Variant>);
-
 /// The variants of the paper preset: the high-porosity bricks at the paper's size for 35–50 %,
 /// with the base-20 runs from rest and with the start as the controls of size and start, and
 /// the reference code's friction at C = 0.5.
@@ -290,60 +286,233 @@ fn named(keys: &[&str]) -> Vec<&'static Variant> {
     VARIANTS.iter().filter(|v| keys.contains(&v.key)).collect()
 }
 
-fn preset(name: &str) -> Result<Plan> {
-    match name {
-        "quick" => Ok((
-            10.0,
-            15.0,
-            vec![0.0, 0.1, 0.3, 0.5],
-            vec![1, 2],
-            VARIANTS
-                .iter()
-                .filter(|v| !PAPER_ONLY.contains(&v.key))
-                .collect(),
-        )),
-        "paper" => Ok((40.0, 60.0, vec![0.4, 0.5], vec![1, 2], named(&PAPER_SIZE))),
-        "contacts" => Ok((40.0, 60.0, vec![0.4, 0.5], vec![1, 2], named(&CONTACTS))),
-        "contacts-low" => Ok((20.0, 30.0, vec![0.1, 0.3], vec![1, 2], named(&CONTACTS_LOW))),
-        "contacts-high" => Ok((
-            40.0,
-            60.0,
-            vec![0.4, 0.5],
-            vec![2, 3],
-            named(&CONTACTS_HIGH),
-        )),
-        "contacts-friction" => Ok((
-            20.0,
-            30.0,
-            vec![0.1, 0.3],
-            vec![1, 2],
-            named(&CONTACTS_FRICTION),
-        )),
-        "contacts-mid-friction" => Ok((
-            20.0,
-            30.0,
-            vec![0.1, 0.3, 0.4],
-            vec![2, 3],
-            named(&CONTACTS_MID_FRICTION),
-        )),
-        "smoke" => Ok((
-            4.0,
-            6.0,
-            vec![0.0, 0.3],
-            vec![1],
-            VARIANTS
+/// Which of [`VARIANTS`] a preset runs.
+enum Selection {
+    /// Every variant but these.
+    AllBut(&'static [&'static str]),
+    /// These, in the table's order.
+    Named(&'static [&'static str]),
+    /// The first n variants at the preset's own brick size (the smoke preset).
+    FirstAtTheirSize(usize),
+}
+
+/// One preset of the study.
+struct Preset {
+    name: &'static str,
+    /// The brick (base, height), in diameters, of the variants without a size of their own.
+    size: (f64, f64),
+    porosities: &'static [f64],
+    seeds: &'static [u64],
+    variants: Selection,
+    /// The report's title and the paragraph after its common introduction.
+    title: &'static str,
+    intro: Option<&'static str>,
+    /// Whether the report says that one choice changes at a time against the baseline.
+    one_at_a_time: bool,
+    /// The variants whose seed-1 diagrams are drawn.
+    plotted: &'static [&'static str],
+    /// Where the report is published in docs/reports (the smoke preset's is not).
+    report: Option<&'static str>,
+}
+
+impl Preset {
+    /// The variants the preset runs, in the table's order.
+    fn variants(&self) -> Vec<&'static Variant> {
+        match self.variants {
+            Selection::AllBut(keys) => VARIANTS.iter().filter(|v| !keys.contains(&v.key)).collect(),
+            Selection::Named(keys) => named(keys),
+            Selection::FirstAtTheirSize(n) => VARIANTS
                 .iter()
                 .filter(|v| v.size.is_none())
-                .take(2)
+                .take(n)
                 .collect(),
-        )),
-        other => {
-            anyhow::bail!(
-                "--preset {other}: allowed values are \"quick\", \"paper\", \"contacts\", \"contacts-low\", \"contacts-high\", \"contacts-friction\", \"contacts-mid-friction\", \"smoke\""
-            )
+        }
+    }
+
+    /// Whether the report has a column of the pairs the new-contact searches added.
+    fn contacts_column(&self) -> bool {
+        self.name.starts_with("contacts")
+    }
+
+    /// The picture of a variant's diagrams: the quick preset's keep their published names.
+    fn plot_name(&self, key: &str) -> String {
+        match self.name {
+            "quick" => format!("brittle_{key}"),
+            name => format!("brittle_{name}_{key}"),
         }
     }
 }
+
+/// The preset called `name`.
+fn preset(name: &str) -> Result<&'static Preset> {
+    PRESETS.iter().find(|p| p.name == name).ok_or_else(|| {
+        anyhow::anyhow!(
+            "--preset {name}: allowed values are {}",
+            PRESETS
+                .iter()
+                .map(|p| format!("\"{}\"", p.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    })
+}
+
+/// The presets, in the order `--preset` lists them: everything a preset changes is its row.
+const PRESETS: &[Preset] = &[
+    Preset {
+        name: "quick",
+        size: (10.0, 15.0),
+        porosities: &[0.0, 0.1, 0.3, 0.5],
+        seeds: &[1, 2],
+        variants: Selection::AllBut(&PAPER_ONLY),
+        title: "What shapes the post-peak branch",
+        intro: None,
+        one_at_a_time: true,
+        plotted: &["mu0", "before", "base20mu0"],
+        report: Some("brittle-diagrams.md"),
+    },
+    Preset {
+        name: "paper",
+        size: (40.0, 60.0),
+        porosities: &[0.4, 0.5],
+        seeds: &[1, 2],
+        variants: Selection::Named(&PAPER_SIZE),
+        title: "The post-peak branch at the paper's size for C ≥ 40 %",
+        intro: Some(
+            "The paper (section 5): porous 3D samples \"can miss the stage of rapid propagation of \
+         the main crack and a sharp drop in the strength, which is typical for brittle \
+         materials\", a regime \"observed for 3D samples having porosity greater than 40 %\" \
+         (its Fig. 8), whose representative size for 35–50 % is 40 µm. We read that regime as \
+         the absence of the sharp drop: the diagram does not fall below half its peak within \
+         1 % strain after it. The base-40 rows start from the static solution at 0.9 of the \
+         predicted first break (`loading.static_start_fraction`, docs/model.md \"Elastic \
+         start\"), which skips the linear branch; the base-20 rows from rest and with the \
+         start are the controls of the size and of the start.\n",
+        ),
+        one_at_a_time: false,
+        plotted: &["base20mu0start", "base40mu0start", "base40mu03start"],
+        report: Some("brittle-paper-size.md"),
+    },
+    Preset {
+        name: "contacts",
+        size: (40.0, 60.0),
+        porosities: &[0.4, 0.5],
+        seeds: &[1, 2],
+        variants: Selection::Named(&CONTACTS),
+        title: "The post-peak branch with new contacts",
+        intro: Some(
+            "The same bricks as the paper preset (docs/reports/brittle-paper-size.md), each \
+         without and with new contacts (`engine.new_contacts = true`, docs/model.md \"New \
+         contacts\"): automata that were not neighbours get an unlinked pair when they come \
+         within d, so the faces of a crack and the fragments after the peak resist overlap \
+         instead of passing through each other. \"new pairs\" is the number the searches \
+         added over the run, per seed. The question: does the quasi-viscous regime the paper \
+         reports above 40 % (no sharp drop: the diagram stays above half its peak for more \
+         than 1 % strain after it) appear once those contacts exist?\n",
+        ),
+        one_at_a_time: false,
+        plotted: &["base40mu0start", "base40mu0startnc"],
+        report: Some("brittle-new-contacts.md"),
+    },
+    Preset {
+        name: "contacts-low",
+        size: (20.0, 30.0),
+        porosities: &[0.1, 0.3],
+        seeds: &[1, 2],
+        variants: Selection::Named(&CONTACTS_LOW),
+        title: "The post-peak branch with new contacts below 40 % porosity",
+        intro: Some(
+            "The control of docs/reports/brittle-new-contacts.md below 40 %: the same runs without \
+         and with new contacts (`engine.new_contacts = true`, docs/model.md \"New contacts\"), \
+         at the paper's size below 15 % (base 20, from rest) and for 15–30 % (base 30, from \
+         the static solution at 0.9 of the predicted first break). The paper describes, for \
+         C ≤ 30 %, \"rapid propagation of the main crack and a sharp drop\": the question is \
+         whether the diagrams still fall below half their peak within 1 % strain once the \
+         crack faces and fragments touch.\n",
+        ),
+        one_at_a_time: false,
+        plotted: &["base20mu0", "base20mu0nc"],
+        report: Some("brittle-new-contacts-low.md"),
+    },
+    Preset {
+        name: "contacts-high",
+        size: (40.0, 60.0),
+        porosities: &[0.4, 0.5],
+        seeds: &[2, 3],
+        variants: Selection::Named(&CONTACTS_HIGH),
+        title: "The post-peak branch with new contacts above 40 %: more seeds, friction, from rest",
+        intro: Some(
+            "What docs/reports/brittle-new-contacts.md left open: with new contacts two of its four \
+         40 µm diagrams at C = 0.4 and 0.5 fell to half their peak more slowly than 1 % strain, \
+         the Fig. 8 paper preset's seed-1 runs from rest (docs/reports/fig8-paper.md) did not. \
+         Here the 40 µm bricks load from rest, as that preset does, with new contacts, on two \
+         more realisations (seeds 2 and 3), with μ_f = 0 and, at C = 0.4, with the reference \
+         code's μ_f = 0.3 (a broken pair, new or initial, then resists sliding in \
+         compression), to 8 % strain so that a slow fall is not cut. The question: is the slow fall of the \
+         paper's quasi-viscous regime the rule above 40 % with these choices, or a property of \
+         some realisations?\n",
+        ),
+        one_at_a_time: false,
+        plotted: &["base40mu0nc", "base40mu03nc"],
+        report: Some("brittle-new-contacts-high.md"),
+    },
+    Preset {
+        name: "contacts-friction",
+        size: (20.0, 30.0),
+        porosities: &[0.1, 0.3],
+        seeds: &[1, 2],
+        variants: Selection::Named(&CONTACTS_FRICTION),
+        title: "The post-peak branch with new contacts and friction below 40 %",
+        intro: Some(
+            "The other half of docs/reports/brittle-new-contacts-high.md: there, with new contacts, \
+         the reference code's μ_f = 0.3 made both 40 µm diagrams at C = 0.4 fall slowly (the \
+         paper's quasi-viscous regime), where μ_f = 0 made most of them drop. Here the same \
+         friction and new contacts run where the paper's diagrams drop sharply (C ≤ 30 %), at \
+         the sizes and porosities of docs/reports/brittle-new-contacts-low.md, whose μ_f = 0 \
+         rows are the control: base 20 (the paper's size below 15 %) from rest at C = 0.1 \
+         and 0.3, base 30 (its size for 15–30 %) from the static solution at 0.9 of the \
+         predicted first break at C = 0.3. The question: does one friction give both \
+         regimes, a fall to half within 1 % strain here and the slow fall above 40 %?\n",
+        ),
+        one_at_a_time: false,
+        plotted: &["base20mu03nc"],
+        report: Some("brittle-new-contacts-friction.md"),
+    },
+    Preset {
+        name: "contacts-mid-friction",
+        size: (20.0, 30.0),
+        porosities: &[0.1, 0.3, 0.4],
+        seeds: &[2, 3],
+        variants: Selection::Named(&CONTACTS_MID_FRICTION),
+        title: "The post-peak branch with new contacts and a friction between 0 and 0.3",
+        intro: Some(
+            "With new contacts, μ_f = 0 gives the paper's sharp drop below 40 % \
+         (docs/reports/brittle-new-contacts-low.md) and mostly above it too \
+         (docs/reports/brittle-new-contacts-high.md), μ_f = 0.3 a slow fall on both sides \
+         (docs/reports/brittle-new-contacts-friction.md and the high-porosity report). Here a \
+         friction between them, μ_f = 0.1, runs on the same realisations where those reports \
+         have them: base 20 from rest at C = 0.1 and 0.3 (seed 2 as there, seed 3 new), \
+         base 40 from rest at C = 0.4 (seeds 2 and 3 as in the high-porosity report), to 6 % \
+         strain. The question: does one friction give both of the paper's regimes, the fall \
+         to half within 1 % strain below 40 % and the slow fall above?\n",
+        ),
+        one_at_a_time: false,
+        plotted: &["base20mu01nc"],
+        report: Some("brittle-new-contacts-mid-friction.md"),
+    },
+    Preset {
+        name: "smoke",
+        size: (4.0, 6.0),
+        porosities: &[0.0, 0.3],
+        seeds: &[1],
+        variants: Selection::FirstAtTheirSize(2),
+        title: "What shapes the post-peak branch",
+        intro: None,
+        one_at_a_time: true,
+        plotted: &["mu0", "before", "base20mu0"],
+        report: None,
+    },
+];
 
 /// The scene every run starts from: ZrO2 with σc = 2 GPa, μ_f = 0.3 (the reference code's
 /// value, the study's baseline; the shipped scenes use 0), loaded at 2 m/s until the stress
@@ -374,42 +543,6 @@ stop_strain_past_peak = inf
 friction = 0.3
 "#;
 
-/// The variants whose seed-1 diagrams are drawn: the defaults after and before at base 10 and
-/// the defaults at base 20; the paper preset's base 20 and base 40 from the start.
-fn plotted(preset_name: &str) -> &'static [&'static str] {
-    match preset_name {
-        "paper" => &["base20mu0start", "base40mu0start", "base40mu03start"],
-        "contacts" => &["base40mu0start", "base40mu0startnc"],
-        "contacts-low" => &["base20mu0", "base20mu0nc"],
-        "contacts-high" => &["base40mu0nc", "base40mu03nc"],
-        "contacts-friction" => &["base20mu03nc"],
-        "contacts-mid-friction" => &["base20mu01nc"],
-        _ => &["mu0", "before", "base20mu0"],
-    }
-}
-
-/// The picture of a variant's diagrams: the quick preset's keep their published names.
-fn plot_name(preset_name: &str, key: &str) -> String {
-    match preset_name {
-        "quick" => format!("brittle_{key}"),
-        _ => format!("brittle_{preset_name}_{key}"),
-    }
-}
-
-/// Where a preset's report is published (the smoke preset's is not).
-fn published_report(preset_name: &str) -> Option<&'static str> {
-    match preset_name {
-        "quick" => Some("brittle-diagrams.md"),
-        "paper" => Some("brittle-paper-size.md"),
-        "contacts" => Some("brittle-new-contacts.md"),
-        "contacts-low" => Some("brittle-new-contacts-low.md"),
-        "contacts-high" => Some("brittle-new-contacts-high.md"),
-        "contacts-friction" => Some("brittle-new-contacts-friction.md"),
-        "contacts-mid-friction" => Some("brittle-new-contacts-mid-friction.md"),
-        _ => None,
-    }
-}
-
 /// The porosities a variant runs: its own restriction, else the preset's.
 fn porosities_of<'a>(v: &'a Variant, all: &'a [f64]) -> &'a [f64] {
     v.only.unwrap_or(all)
@@ -428,7 +561,9 @@ struct Outcome {
 
 /// Runs the study of `preset_name`, all its variants or only those in `only`.
 pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usize) -> Result<()> {
-    let (base, height, porosities, seeds, mut variants) = preset(preset_name)?;
+    let preset = preset(preset_name)?;
+    let ((base, height), porosities, seeds) = (preset.size, preset.porosities, preset.seeds);
+    let mut variants = preset.variants();
     let preset_variants = variants.len();
     if let Some(keys) = only {
         for k in keys {
@@ -450,8 +585,8 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
     let mut runs = Vec::new();
     for v in &variants {
         let (b, h) = v.size.unwrap_or((base, height));
-        for &c in porosities_of(v, &porosities) {
-            let seed_list: &[u64] = if c == 0.0 { &seeds[..1] } else { &seeds };
+        for &c in porosities_of(v, porosities) {
+            let seed_list: &[u64] = if c == 0.0 { &seeds[..1] } else { seeds };
             for &seed in seed_list {
                 let mut sets: Vec<String> = v.sets.iter().map(|s| s.to_string()).collect();
                 sets.extend([
@@ -502,122 +637,8 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
     } else {
         String::new()
     };
-    let mut md = String::new();
-    writeln!(
-        md,
-        "# {}\n\n\
-         Generated by `cargo xtask brittle-study --preset {preset_name}{}`. {}.\n\n\
-         Bricks of base {base} d (height {height} d) unless a row says otherwise, ZrO2 (E0 80 GPa, \
-         ν 0.3, σc 2 GPa), Mises criterion, loaded until the stress falls below 40 % of the peak or \
-         to 6 % strain (8 % where a row says so); seeds {seeds:?}{}. \"to half\" is the strain the diagram needs after its peak to fall below \
-         half the peak: the paper describes, for C ≤ 30 %, \"rapid propagation of the main crack \
-         and a sharp drop\", which we read as under 1 % strain; \"never\" means the run ended \
-         (40 % drop or the strain limit) without it.\n",
-        if preset_name == "paper" {
-            "The post-peak branch at the paper's size for C ≥ 40 %"
-        } else if preset_name == "contacts" {
-            "The post-peak branch with new contacts"
-        } else if preset_name == "contacts-low" {
-            "The post-peak branch with new contacts below 40 % porosity"
-        } else if preset_name == "contacts-high" {
-            "The post-peak branch with new contacts above 40 %: more seeds, friction, from rest"
-        } else if preset_name == "contacts-friction" {
-            "The post-peak branch with new contacts and friction below 40 %"
-        } else if preset_name == "contacts-mid-friction" {
-            "The post-peak branch with new contacts and a friction between 0 and 0.3"
-        } else {
-            "What shapes the post-peak branch"
-        },
-        variants_flag,
-        common::cost_line(&results, wall),
-        if preset_name == "paper" || preset_name.starts_with("contacts") {
-            ""
-        } else {
-            " (one solid brick). One choice is changed at a time against the baseline"
-        }
-    )?;
-    if preset_name == "paper" {
-        writeln!(
-            md,
-            "The paper (section 5): porous 3D samples \"can miss the stage of rapid propagation of \
-             the main crack and a sharp drop in the strength, which is typical for brittle \
-             materials\", a regime \"observed for 3D samples having porosity greater than 40 %\" \
-             (its Fig. 8), whose representative size for 35–50 % is 40 µm. We read that regime as \
-             the absence of the sharp drop: the diagram does not fall below half its peak within \
-             1 % strain after it. The base-40 rows start from the static solution at 0.9 of the \
-             predicted first break (`loading.static_start_fraction`, docs/model.md \"Elastic \
-             start\"), which skips the linear branch; the base-20 rows from rest and with the \
-             start are the controls of the size and of the start.\n"
-        )?;
-    }
-    if preset_name == "contacts" {
-        writeln!(
-            md,
-            "The same bricks as the paper preset (docs/reports/brittle-paper-size.md), each \
-             without and with new contacts (`engine.new_contacts = true`, docs/model.md \"New \
-             contacts\"): automata that were not neighbours get an unlinked pair when they come \
-             within d, so the faces of a crack and the fragments after the peak resist overlap \
-             instead of passing through each other. \"new pairs\" is the number the searches \
-             added over the run, per seed. The question: does the quasi-viscous regime the paper \
-             reports above 40 % (no sharp drop: the diagram stays above half its peak for more \
-             than 1 % strain after it) appear once those contacts exist?\n"
-        )?;
-    }
-    if preset_name == "contacts-low" {
-        writeln!(
-            md,
-            "The control of docs/reports/brittle-new-contacts.md below 40 %: the same runs without \
-             and with new contacts (`engine.new_contacts = true`, docs/model.md \"New contacts\"), \
-             at the paper's size below 15 % (base 20, from rest) and for 15–30 % (base 30, from \
-             the static solution at 0.9 of the predicted first break). The paper describes, for \
-             C ≤ 30 %, \"rapid propagation of the main crack and a sharp drop\": the question is \
-             whether the diagrams still fall below half their peak within 1 % strain once the \
-             crack faces and fragments touch.\n"
-        )?;
-    }
-    if preset_name == "contacts-high" {
-        writeln!(
-            md,
-            "What docs/reports/brittle-new-contacts.md left open: with new contacts two of its four \
-             40 µm diagrams at C = 0.4 and 0.5 fell to half their peak more slowly than 1 % strain, \
-             the Fig. 8 paper preset's seed-1 runs from rest (docs/reports/fig8-paper.md) did not. \
-             Here the 40 µm bricks load from rest, as that preset does, with new contacts, on two \
-             more realisations (seeds 2 and 3), with μ_f = 0 and, at C = 0.4, with the reference \
-             code's μ_f = 0.3 (a broken pair, new or initial, then resists sliding in \
-             compression), to 8 % strain so that a slow fall is not cut. The question: is the slow fall of the \
-             paper's quasi-viscous regime the rule above 40 % with these choices, or a property of \
-             some realisations?\n"
-        )?;
-    }
-    if preset_name == "contacts-friction" {
-        writeln!(
-            md,
-            "The other half of docs/reports/brittle-new-contacts-high.md: there, with new contacts, \
-             the reference code's μ_f = 0.3 made both 40 µm diagrams at C = 0.4 fall slowly (the \
-             paper's quasi-viscous regime), where μ_f = 0 made most of them drop. Here the same \
-             friction and new contacts run where the paper's diagrams drop sharply (C ≤ 30 %), at \
-             the sizes and porosities of docs/reports/brittle-new-contacts-low.md, whose μ_f = 0 \
-             rows are the control: base 20 (the paper's size below 15 %) from rest at C = 0.1 \
-             and 0.3, base 30 (its size for 15–30 %) from the static solution at 0.9 of the \
-             predicted first break at C = 0.3. The question: does one friction give both \
-             regimes, a fall to half within 1 % strain here and the slow fall above 40 %?\n"
-        )?;
-    }
-    if preset_name == "contacts-mid-friction" {
-        writeln!(
-            md,
-            "With new contacts, μ_f = 0 gives the paper's sharp drop below 40 % \
-             (docs/reports/brittle-new-contacts-low.md) and mostly above it too \
-             (docs/reports/brittle-new-contacts-high.md), μ_f = 0.3 a slow fall on both sides \
-             (docs/reports/brittle-new-contacts-friction.md and the high-porosity report). Here a \
-             friction between them, μ_f = 0.1, runs on the same realisations where those reports \
-             have them: base 20 from rest at C = 0.1 and 0.3 (seed 2 as there, seed 3 new), \
-             base 40 from rest at C = 0.4 (seeds 2 and 3 as in the high-porosity report), to 6 % \
-             strain. The question: does one friction give both of the paper's regimes, the fall \
-             to half within 1 % strain below 40 % and the slow fall above?\n"
-        )?;
-    }
-    let contacts_column = preset_name.starts_with("contacts");
+    let mut md = header(preset, &variants_flag, &common::cost_line(&results, wall))?;
+    let contacts_column = preset.contacts_column();
     writeln!(
         md,
         "| variant | C | strength (MPa), per seed | strain at peak (%) | to half (%) | peak not passed |{}\n| --- | --- | --- | --- | --- | --- |{}",
@@ -625,8 +646,8 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
         if contacts_column { " --- |" } else { "" }
     )?;
     for v in &variants {
-        for &c in porosities_of(v, &porosities) {
-            let seed_list: &[u64] = if c == 0.0 { &seeds[..1] } else { &seeds };
+        for &c in porosities_of(v, porosities) {
+            let seed_list: &[u64] = if c == 0.0 { &seeds[..1] } else { seeds };
             let per: Vec<&Outcome> = seed_list
                 .iter()
                 .filter_map(|s| {
@@ -662,11 +683,11 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
         }
     }
     // diagrams of the preset's first seed, before and after
-    for &key in plotted(preset_name) {
+    for &key in preset.plotted {
         let Some(v) = variants.iter().find(|v| v.key == key) else {
             continue;
         };
-        let name = plot_name(preset_name, key);
+        let name = preset.plot_name(key);
         let curves = porosities
             .iter()
             .filter_map(|&c| {
@@ -692,7 +713,7 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
         writeln!(md, "\n![{}]({name}.png)", v.label)?;
     }
     common::write_report(out, &md)?;
-    if let Some(report) = published_report(preset_name) {
+    if let Some(report) = preset.report {
         let docs = common::reports_dir();
         let mut text = md.clone();
         replot::publish(out, |name| name.to_string(), &mut text)?;
@@ -711,8 +732,67 @@ pub fn run(preset_name: &str, only: Option<&[String]>, out: &Path, parallel: usi
     Ok(())
 }
 
+/// The report's title and introduction, up to its table.
+fn header(preset: &Preset, variants_flag: &str, cost: &str) -> Result<String> {
+    let ((base, height), seeds, preset_name) = (preset.size, preset.seeds, preset.name);
+    let mut md = String::new();
+    writeln!(
+        md,
+        "# {}\n\n\
+         Generated by `cargo xtask brittle-study --preset {preset_name}{}`. {}.\n\n\
+         Bricks of base {base} d (height {height} d) unless a row says otherwise, ZrO2 (E0 80 GPa, \
+         ν 0.3, σc 2 GPa), Mises criterion, loaded until the stress falls below 40 % of the peak or \
+         to 6 % strain (8 % where a row says so); seeds {seeds:?}{}. \"to half\" is the strain the diagram needs after its peak to fall below \
+         half the peak: the paper describes, for C ≤ 30 %, \"rapid propagation of the main crack \
+         and a sharp drop\", which we read as under 1 % strain; \"never\" means the run ended \
+         (40 % drop or the strain limit) without it.\n",
+        preset.title,
+        variants_flag,
+        cost,
+        if preset.one_at_a_time {
+            " (one solid brick). One choice is changed at a time against the baseline"
+        } else {
+            ""
+        }
+    )?;
+    if let Some(intro) = preset.intro {
+        writeln!(md, "{intro}")?;
+    }
+    Ok(md)
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn an_unknown_preset_is_refused_with_every_allowed_name() {
+        let err = super::preset("nope").err().unwrap().to_string();
+        assert!(
+            err.starts_with("--preset nope: allowed values are "),
+            "{err}"
+        );
+        for p in super::PRESETS {
+            assert!(err.contains(&format!("\"{}\"", p.name)), "{err}");
+        }
+    }
+
+    #[test]
+    fn every_preset_names_only_variants_that_exist() {
+        for p in super::PRESETS {
+            let keys: Vec<&str> = p.variants().iter().map(|v| v.key).collect();
+            assert!(!keys.is_empty(), "{}", p.name);
+            if let super::Selection::Named(named) = p.variants {
+                assert_eq!(keys.len(), named.len(), "{}: {named:?}", p.name);
+            }
+            for k in p.plotted {
+                assert!(
+                    super::VARIANTS.iter().any(|v| v.key == *k),
+                    "{}: {k}",
+                    p.name
+                );
+            }
+        }
+    }
+
     #[test]
     fn strain_to_half_peak_reads_the_drop() {
         let rows = [
