@@ -14,6 +14,14 @@
 //! broke: the elastic part, which the elastic start (`loading.static_start_fraction`) takes from
 //! the static solver instead of stepping through it.
 //!
+//! And it reports what the finished runs spent after their peak, and what an earlier stop
+//! (`loading.stop_drop_fraction` closer to 1) would have saved, from each run's diagram:
+//! walking its rows as the loading loop walks its stop checks, the first row past the running
+//! peak (with a broken pair) below the fraction of that peak is where that run would have
+//! stopped, and a run whose running peak there is below its final peak would have reported a
+//! smaller strength. The loop also checks at its progress steps, between the rows, so this is
+//! a reading of the rows, not a rerun.
+//!
 //! For the default output directory it writes its report into docs/reports/, named after the
 //! figure and the preset (docs/reports/fig10-paper-cost.md for the defaults).
 
@@ -30,6 +38,9 @@ use crate::common::{self, Preset};
 
 /// One planned run and what is known of it.
 struct Planned {
+    id: String,
+    /// The run's `loading.stop_drop_fraction`.
+    stop_drop_fraction: f64,
     base: f64,
     height: f64,
     porosity: f64,
@@ -109,6 +120,8 @@ pub fn run(
             },
         };
         planned.push(Planned {
+            id: spec.id.clone(),
+            stop_drop_fraction: job.resolved.loading.stop_drop_fraction,
             base: brick.base,
             height: brick.height,
             porosity: brick.porosity.unwrap_or(0.0),
@@ -291,6 +304,7 @@ pub fn run(
              start a porous run takes up to 1.7 times the steps of the solid one of its size)."
         )?;
     }
+    write_post_peak(&mut md, &planned, out)?;
     print!("{md}");
     if publish {
         let name = format!("{figure}-{preset_name}-cost");
@@ -299,4 +313,211 @@ pub fn run(
         eprintln!("wrote {}", path.display());
     }
     Ok(md)
+}
+
+/// One row of a run's diagram: the step, the strain, the stress and the broken pairs.
+struct Row {
+    step: u64,
+    strain: f64,
+    stress: f64,
+    broken: u64,
+}
+
+fn read_rows(out: &Path, id: &str) -> Result<Vec<Row>> {
+    let csv_path = out.join("runs").join(format!("{id}.csv"));
+    let text = std::fs::read_to_string(&csv_path)
+        .with_context(|| format!("reading {}", csv_path.display()))?;
+    // step,time_s,strain,stress_pa,lateral_strain,kinetic_energy_j,elastic_energy_j,broken_pairs
+    Ok(text
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Some(Row {
+                step: f.first()?.parse().ok()?,
+                strain: f.get(2)?.parse().ok()?,
+                stress: f.get(3)?.parse().ok()?,
+                broken: f.get(7)?.parse().ok()?,
+            })
+        })
+        .collect())
+}
+
+/// Where the loading loop's stress-drop rule with `fraction` first stops on `rows` (the row's
+/// step), and the running peak there; None when it never stops on them.
+fn drop_stop(rows: &[Row], fraction: f64) -> Option<(u64, f64)> {
+    let (mut peak, mut peak_strain) = (0.0_f64, 0.0_f64);
+    for r in rows {
+        if r.stress > peak {
+            (peak, peak_strain) = (r.stress, r.strain);
+        }
+        if r.broken > 0 && r.strain > peak_strain && r.stress < fraction * peak {
+            return Some((r.step, peak));
+        }
+    }
+    None
+}
+
+/// The drop fractions the report tries besides the runs' own.
+const EARLIER_STOPS: [f64; 3] = [0.8, 0.85, 0.9];
+
+/// The steps and run time the finished runs spent after their peak, and what an earlier stop
+/// on a stress drop would have saved (see the module documentation).
+fn write_post_peak(md: &mut String, planned: &[Planned], out: &Path) -> Result<()> {
+    let mut runs = Vec::new();
+    for p in planned {
+        if let RunState::Complete { wall_s, steps, .. } = p.state {
+            let Ok(rows) = read_rows(out, &p.id) else {
+                continue;
+            };
+            if rows.is_empty() || steps == 0 {
+                continue;
+            }
+            runs.push((p, wall_s, steps, rows));
+        }
+    }
+    if runs.is_empty() {
+        return Ok(());
+    }
+    let total_wall: f64 = runs.iter().map(|r| r.1).sum();
+    // the wall time of a run's steps after step k, at the run's mean rate (the elastic start's
+    // static solve comes before every step, so this leaves it out)
+    let wall_after =
+        |wall: f64, steps: u64, k: u64| wall * steps.saturating_sub(k) as f64 / steps as f64;
+    let mut post_wall = 0.0;
+    for (_, wall, steps, rows) in &runs {
+        let peak_step = rows
+            .iter()
+            .max_by(|a, b| a.stress.total_cmp(&b.stress))
+            .map_or(*steps, |r| r.step);
+        post_wall += wall_after(*wall, *steps, peak_step);
+    }
+    let mut own: Vec<f64> = runs.iter().map(|r| r.0.stop_drop_fraction).collect();
+    own.sort_by(f64::total_cmp);
+    own.dedup();
+    writeln!(
+        md,
+        "\n## After the peak\n\n\
+         The {} finished runs with a diagram spent {:.1} % of their run time ({:.0} of {:.0} s) \
+         after their peak (the highest row of the diagram). They stop once the stress falls \
+         below `loading.stop_drop_fraction` = {} of the running peak. Read from their rows (the \
+         loop also checks at its progress steps, between rows, so this is an estimate, not a \
+         rerun), a stop closer to the peak would have saved:\n\n\
+         | stop at a fall to | run time saved | runs that would have stopped before their peak |\n\
+         | --- | --- | --- |",
+        runs.len(),
+        100.0 * post_wall / total_wall,
+        post_wall,
+        total_wall,
+        own.iter()
+            .map(|f| format!("{f}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+    )?;
+    // the margin of those stops: the deepest fall below the running peak before the final one
+    let deepest = runs
+        .iter()
+        .filter_map(|(p, _, _, rows)| {
+            let k = rows
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.stress.total_cmp(&b.1.stress))?
+                .0;
+            let mut peak = 0.0_f64;
+            let mut low = f64::INFINITY;
+            for r in &rows[..k] {
+                peak = peak.max(r.stress);
+                if r.broken > 0 && peak > 0.0 {
+                    low = low.min(r.stress / peak);
+                }
+            }
+            low.is_finite().then_some((low, p.id.as_str()))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    for fraction in EARLIER_STOPS {
+        let (mut saved, mut early) = (0.0, Vec::new());
+        for (p, wall, steps, rows) in &runs {
+            let final_peak = rows
+                .iter()
+                .map(|r| r.stress)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let own_stop = drop_stop(rows, p.stop_drop_fraction).map_or(*steps, |s| s.0);
+            if let Some((step, peak)) = drop_stop(rows, fraction) {
+                if step < own_stop {
+                    saved += wall_after(*wall, *steps, step) - wall_after(*wall, *steps, own_stop);
+                }
+                if peak < final_peak {
+                    early.push(p.id.as_str());
+                }
+            }
+        }
+        writeln!(
+            md,
+            "| {fraction} of the peak | {:.1} % ({saved:.0} s) | {} |",
+            100.0 * saved / total_wall,
+            if early.is_empty() {
+                "none".to_string()
+            } else {
+                format!("{} ({})", early.len(), early.join(", "))
+            }
+        )?;
+    }
+    if let Some((low, id)) = deepest {
+        writeln!(
+            md,
+            "\nThe margin: before its final peak, no run's stress (rows with a broken pair) fell \
+             below {low:.3} of its running peak (the deepest: {id}). A stop must lie below \
+             that, with room for the realisations not run and the steps between rows."
+        )?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Row, drop_stop};
+
+    fn rows(points: &[(f64, f64, u64)]) -> Vec<Row> {
+        points
+            .iter()
+            .enumerate()
+            .map(|(k, &(strain, stress, broken))| Row {
+                step: 10 * k as u64,
+                strain,
+                stress,
+                broken,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_drop_rule_stops_where_the_loop_would() {
+        // a 12 % dip after the first breaks, then a higher peak, then the fall
+        let r = rows(&[
+            (0.0, 0.0, 0),
+            (0.01, 1.0, 0),
+            (0.02, 2.0, 3),
+            (0.03, 1.76, 9),
+            (0.04, 2.5, 12),
+            (0.05, 1.6, 40),
+        ]);
+        // 0.9 stops in the dip, before the final peak of 2.5
+        assert_eq!(drop_stop(&r, 0.9), Some((30, 2.0)));
+        // 0.85 does not see the dip (1.76 > 0.85 × 2.0) and stops in the fall, after the peak
+        assert_eq!(drop_stop(&r, 0.85), Some((50, 2.5)));
+        // 0.5 never stops on these rows
+        assert_eq!(drop_stop(&r, 0.5), None);
+    }
+
+    #[test]
+    fn a_fall_before_the_first_break_does_not_stop() {
+        // the loop's rule needs a broken pair: an elastic wobble is not a fracture
+        let r = rows(&[
+            (0.0, 0.0, 0),
+            (0.01, 1.0, 0),
+            (0.02, 0.5, 0),
+            (0.03, 1.2, 0),
+        ]);
+        assert_eq!(drop_stop(&r, 0.9), None);
+    }
 }
