@@ -864,14 +864,31 @@ fn update_pairs(
         mu,
         rc,
     } = sl;
-    for q in range.0..range.1 {
-        let m = q - p_off;
-        let (i, j) = (inputs.first[q] as usize, inputs.second[q] as usize);
+    // every slice cut to the range, so that the compiler sees each index below its length and
+    // drops the bounds checks (a dozen per pair otherwise, each reloading a length)
+    let (len, o) = (range.1 - range.0, range.0 - p_off);
+    let (st, rr, sig) = (
+        &mut st[o..o + len],
+        &mut rr[o..o + len],
+        &mut sig[o..o + len],
+    );
+    let (eij, eji, rc) = (
+        &mut eij[o..o + len],
+        &mut eji[o..o + len],
+        &mut rc[o..o + len],
+    );
+    let (tau, mu) = (&mut tau[o..o + len], &mut mu[o..o + len]);
+    let first = &inputs.first[range.0..range.1];
+    let second = &inputs.second[range.0..range.1];
+    let next_distance = &inputs.next_distance[range.0..range.1];
+    for m in 0..len {
+        let q = range.0 + m;
+        let (i, j) = (first[m] as usize, second[m] as usize);
         let (n, q_ij) = update_pair(
             q,
             i,
             j,
-            inputs.next_distance[q],
+            next_distance[m],
             PairSlot {
                 st: &mut st[m],
                 rr: &mut rr[m],
