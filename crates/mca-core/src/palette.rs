@@ -127,6 +127,15 @@ impl PartialEq for Palette {
     }
 }
 
+impl Palette {
+    /// The index bytes and the table they index: a kernel that cuts the bytes to its range
+    /// reads entry k as `table[index[k] as usize]` without a bounds check on either.
+    #[inline(always)]
+    pub(crate) fn parts(&self) -> (&[u8], &[f64; PALETTE_SIZE]) {
+        (&self.index, &self.table)
+    }
+}
+
 impl std::ops::Index<usize> for Palette {
     type Output = f64;
 

@@ -47,7 +47,7 @@ use crate::boundary::Prescribed;
 use crate::fracture::{Fracture, FractureCriterion};
 use crate::law::{CoulombContact, NormalLaw, Rotation, RotationLaw, ShearLaw};
 use crate::material::Material;
-use crate::palette::Palette;
+use crate::palette::{PALETTE_SIZE, Palette};
 use crate::state::{
     Automata, PairState, Pairs, State, add, cross, direction, dot, norm, scale, sub,
 };
@@ -420,10 +420,11 @@ impl Predictor1<'_> {
             // Σ S_p Δr into the increments' buffer, Σ S_p (sample pairs) into the scratch
             self.add_pair_terms(
                 [&mut *mean_stress_increment, &mut *scratch],
-                &FirstPassTerms { p, next_distance },
+                &FirstPassTerms { p },
             );
         }
         let (blocks, a, k, radius) = (self.blocks, self.a, self.k, self.radius);
+        let all = PairColumns::of(p, next_distance, 0, p.first.len());
         (
             mean_stress_increment.par_chunks_mut(AUTOMATON_CHUNK),
             scratch.par_chunks(AUTOMATON_CHUNK),
@@ -439,7 +440,7 @@ impl Predictor1<'_> {
                     } else {
                         let (mut s, mut omega) = (0.0, 0.0);
                         for q in pairs_of(p, i) {
-                            if let Some((sdr, area)) = first_pass_term(p, next_distance, q) {
+                            if let Some((sdr, area)) = all.first_pass_term(q) {
                                 s += sdr;
                                 // a new contact has no many-body term: it adds no coupling
                                 if q < p.sample_pairs {
@@ -470,6 +471,7 @@ impl Predictor1<'_> {
             );
         }
         let (blocks, a, p) = (self.blocks, self.a, self.p);
+        let all = PairColumns::of(p, self.next_distance, 0, p.first.len());
         pass_out
             .par_chunks_mut(AUTOMATON_CHUNK)
             .enumerate()
@@ -482,7 +484,8 @@ impl Predictor1<'_> {
                     } else {
                         let mut s = 0.0;
                         for q in pairs_of(p, i) {
-                            if let Some((t_first, t_second)) = self.trial_terms(q, pass_in) {
+                            if let Some((t_first, t_second)) = self.trial_terms(&all, q, q, pass_in)
+                            {
                                 s += if p.first[q] as usize == i {
                                     t_first
                                 } else {
@@ -497,30 +500,35 @@ impl Predictor1<'_> {
             });
     }
 
-    /// The terms q S σ_trial of pair `q` in the mean stresses of its `first` and its `second`
-    /// (None for an open pair), σ_trial its stress with the increments `pass_in`: both from one
-    /// evaluation, so both automata see the same trial stress.
+    /// The terms q S σ_trial of pair `q` (row `k` of `cols`) in the mean stresses of its
+    /// `first` and its `second` (None for an open pair), σ_trial its stress with the increments
+    /// `pass_in`: both from one evaluation, so both automata see the same trial stress.
     #[inline(always)]
-    fn trial_terms(&self, q: usize, pass_in: &[f64]) -> Option<(f64, f64)> {
-        let p = self.p;
-        let state = p.state[q];
+    fn trial_terms(
+        &self,
+        cols: &PairColumns,
+        k: usize,
+        q: usize,
+        pass_in: &[f64],
+    ) -> Option<(f64, f64)> {
+        let state = cols.state[k];
         if state == PairState::Open {
             return None;
         }
-        let (fi, fj) = (p.first[q] as usize, p.second[q] as usize);
-        let (dsm_i, dsm_j) = many_body_increments(q, p.sample_pairs, pass_in, fi, fj);
+        let (fi, fj) = (cols.first[k] as usize, cols.second[k] as usize);
+        let (dsm_i, dsm_j) = many_body_increments(q, self.p.sample_pairs, pass_in, fi, fj);
         let (de_ij, de_ji, dsig) =
             self.k
                 .normal
-                .increment(distance_increment(p, self.next_distance, q), dsm_i, dsm_j);
-        let mut sig = p.normal_stress[q] + dsig;
+                .increment(cols.distance_increment(k), dsm_i, dsm_j);
+        let mut sig = cols.normal_stress[k] + dsig;
         if state != PairState::Bonded {
             sig = sig.min(0.0);
         }
-        let f = p.area[q] * sig * self.radius;
+        let f = cols.area(k) * sig * self.radius;
         Some((
-            f * (1.0 + p.strain_first[q] + de_ij),
-            f * (1.0 + p.strain_second[q] + de_ji),
+            f * (1.0 + cols.strain_first[k] + de_ij),
+            f * (1.0 + cols.strain_second[k] + de_ji),
         ))
     }
 
@@ -550,11 +558,13 @@ impl Predictor1<'_> {
                 (left, right)
             },
             &|b: &Block, s: [&mut [f64]; K], _p_off: usize, a_off: usize| {
-                add_block_terms(b, s, a_off, p, terms)
+                let cols = PairColumns::of(p, self.next_distance, b.pairs.0, b.pairs.1);
+                add_block_terms(b, s, a_off, &cols, terms)
             },
         );
+        let all = PairColumns::of(p, self.next_distance, 0, p.first.len());
         for q in p.sample_pairs..p.first.len() {
-            let Some((t_first, t_second)) = terms.terms(q) else {
+            let Some((t_first, t_second)) = terms.terms(&all, q, q) else {
                 continue;
             };
             let (i, j) = (p.first[q] as usize, p.second[q] as usize);
@@ -571,8 +581,9 @@ impl Predictor1<'_> {
 /// The per-pair terms of one predictor pass and how they add to the `K` per-automaton sums.
 trait PairTerms<const K: usize>: Sync {
     type Term: Copy;
-    /// The terms of pair `q` in the sums of its `first` and its `second` (None: no terms).
-    fn terms(&self, q: usize) -> Option<(Self::Term, Self::Term)>;
+    /// The terms of pair `q`, row `k` of `cols`, in the sums of its `first` and its `second`
+    /// (None: no terms).
+    fn terms(&self, cols: &PairColumns, k: usize, q: usize) -> Option<(Self::Term, Self::Term)>;
     /// Adds term `t` of pair `q` to the sums of automaton `m` (relative to the slices).
     fn add(&self, sums: &mut [&mut [f64]; K], m: usize, q: usize, t: Self::Term);
 }
@@ -580,15 +591,13 @@ trait PairTerms<const K: usize>: Sync {
 /// Pass 1: S_p Δr and S_p of each pair that interacts, into Σ S_p Δr and Σ S_p.
 struct FirstPassTerms<'a> {
     p: &'a Pairs,
-    /// r^(n+1) of stage B.
-    next_distance: &'a [f64],
 }
 
 impl PairTerms<2> for FirstPassTerms<'_> {
     type Term = (f64, f64);
     #[inline(always)]
-    fn terms(&self, q: usize) -> Option<((f64, f64), (f64, f64))> {
-        let t = first_pass_term(self.p, self.next_distance, q)?;
+    fn terms(&self, cols: &PairColumns, k: usize, _q: usize) -> Option<((f64, f64), (f64, f64))> {
+        let t = cols.first_pass_term(k)?;
         Some((t, t))
     }
     #[inline(always)]
@@ -610,8 +619,8 @@ struct TrialTerms<'a, 'p> {
 impl PairTerms<1> for TrialTerms<'_, '_> {
     type Term = f64;
     #[inline(always)]
-    fn terms(&self, q: usize) -> Option<(f64, f64)> {
-        self.pred.trial_terms(q, self.pass_in)
+    fn terms(&self, cols: &PairColumns, k: usize, q: usize) -> Option<(f64, f64)> {
+        self.pred.trial_terms(cols, k, q, self.pass_in)
     }
     #[inline(always)]
     fn add(&self, [s]: &mut [&mut [f64]; 1], m: usize, _q: usize, t: f64) {
@@ -626,18 +635,19 @@ fn add_block_terms<const K: usize, T: PairTerms<K>>(
     b: &Block,
     mut s: [&mut [f64]; K],
     a_off: usize,
-    p: &Pairs,
+    cols: &PairColumns,
     terms: &T,
 ) {
     let owned = b.head_end..b.hi;
     for part in s.iter_mut() {
         part[owned.start - a_off..owned.end - a_off].fill(0.0);
     }
-    for q in b.pairs.0..b.pairs.1 {
-        let Some((t_first, t_second)) = terms.terms(q) else {
+    for k in 0..cols.len() {
+        let q = b.pairs.0 + k;
+        let Some((t_first, t_second)) = terms.terms(cols, k, q) else {
             continue;
         };
-        let (i, j) = (p.first[q] as usize, p.second[q] as usize);
+        let (i, j) = (cols.first[k] as usize, cols.second[k] as usize);
         if owned.contains(&i) {
             terms.add(&mut s, i - a_off, q, t_first);
         }
@@ -647,29 +657,76 @@ fn add_block_terms<const K: usize, T: PairTerms<K>>(
     }
 }
 
-/// Pass 1's terms of pair `q`: (S_p Δr, S_p) for a pair that interacts, None for an open one
-/// (`next_distance`: r^(n+1) of stage B).
-#[inline(always)]
-fn first_pass_term(p: &Pairs, next_distance: &[f64], q: usize) -> Option<(f64, f64)> {
-    // written out rather than through `bool::then`, whose closure was left out of line
-    if p.state[q] == PairState::Open {
-        return None;
-    }
-    let area = p.area[q];
-    Some((area * distance_increment(p, next_distance, q), area))
+/// The pair arrays the predictor's passes read, cut to the pairs `lo..hi` (row k is pair
+/// lo + k): every column has the same length, so the compiler sees each row index below it and
+/// drops the bounds checks of the pass's loop.
+struct PairColumns<'a> {
+    first: &'a [u32],
+    second: &'a [u32],
+    state: &'a [PairState],
+    distance: &'a [f64],
+    /// r^(n+1) of stage B.
+    next_distance: &'a [f64],
+    contact_distance: &'a [f64],
+    normal_stress: &'a [f64],
+    strain_first: &'a [f64],
+    strain_second: &'a [f64],
+    area_index: &'a [u8],
+    area_table: &'a [f64; PALETTE_SIZE],
 }
 
-/// The normal distance increment Δr of pair `q` over the step, from stage B's r^(n+1) and the
-/// state's r^n (so from stage B until the pair stage writes r^(n+1)): r^(n+1) − r^n for a bonded
-/// pair, the increment of min(r, r_c) for a broken one.
-#[inline(always)]
-fn distance_increment(p: &Pairs, next_distance: &[f64], q: usize) -> f64 {
-    increment_of(
-        p.state[q],
-        p.distance[q],
-        next_distance[q],
-        p.contact_distance[q],
-    )
+impl<'a> PairColumns<'a> {
+    fn of(p: &'a Pairs, next_distance: &'a [f64], lo: usize, hi: usize) -> PairColumns<'a> {
+        let (area_index, area_table) = p.area.parts();
+        PairColumns {
+            first: &p.first[lo..hi],
+            second: &p.second[lo..hi],
+            state: &p.state[lo..hi],
+            distance: &p.distance[lo..hi],
+            next_distance: &next_distance[lo..hi],
+            contact_distance: &p.contact_distance[lo..hi],
+            normal_stress: &p.normal_stress[lo..hi],
+            strain_first: &p.strain_first[lo..hi],
+            strain_second: &p.strain_second[lo..hi],
+            area_index: &area_index[lo..hi],
+            area_table,
+        }
+    }
+
+    #[inline(always)]
+    fn len(&self) -> usize {
+        self.first.len()
+    }
+
+    /// S_p of row `k` (the palette's entry of its index byte).
+    #[inline(always)]
+    fn area(&self, k: usize) -> f64 {
+        self.area_table[self.area_index[k] as usize]
+    }
+
+    /// Pass 1's terms of row `k`: (S_p Δr, S_p) for a pair that interacts, None for an open one.
+    #[inline(always)]
+    fn first_pass_term(&self, k: usize) -> Option<(f64, f64)> {
+        // written out rather than through `bool::then`, whose closure was left out of line
+        if self.state[k] == PairState::Open {
+            return None;
+        }
+        let area = self.area(k);
+        Some((area * self.distance_increment(k), area))
+    }
+
+    /// The normal distance increment Δr of row `k` over the step, from stage B's r^(n+1) and the
+    /// state's r^n (so from stage B until the pair stage writes r^(n+1)): r^(n+1) − r^n for a
+    /// bonded pair, the increment of min(r, r_c) for a broken one.
+    #[inline(always)]
+    fn distance_increment(&self, k: usize) -> f64 {
+        increment_of(
+            self.state[k],
+            self.distance[k],
+            self.next_distance[k],
+            self.contact_distance[k],
+        )
+    }
 }
 
 /// Δr of a pair in `state` (as stage B leaves it) moving from `r_old` to `r_new`, gap `r_c`.
