@@ -373,16 +373,19 @@ fn distances(p: &mut Pairs, position: &[[f64; 3]], next_distance: &mut [f64]) {
         .enumerate()
         .for_each(|(c, (st, keep))| {
             let p0 = c * PAIR_CHUNK;
+            // the pair columns cut to the chunk: no bounds checks on them in the loop
+            let pairs = p0..p0 + st.len();
+            let (first, second) = (&first[pairs.clone()], &second[pairs.clone()]);
+            let (contact_distance, keep) = (&contact_distance[pairs], &mut keep[..st.len()]);
             for k in 0..st.len() {
-                let p = p0 + k;
                 let r = norm(sub(
-                    position[second[p] as usize],
-                    position[first[p] as usize],
+                    position[second[k] as usize],
+                    position[first[k] as usize],
                 ));
                 // r^(n+1) waits for the pair stage, which would otherwise take a second root
                 keep[k] = r;
                 if st[k] != PairState::Bonded {
-                    st[k] = if r < contact_distance[p] {
+                    st[k] = if r < contact_distance[k] {
                         PairState::Contact
                     } else {
                         PairState::Open
@@ -1632,19 +1635,22 @@ fn fracture<C: FractureCriterion>(
         .enumerate()
         .map(|(c, (st, rc))| {
             let p0 = c * PAIR_CHUNK;
+            // the pair columns cut to the chunk: no bounds checks on them in the loop
+            let pairs = p0..p0 + st.len();
+            let (first, second) = (&first[pairs.clone()], &second[pairs.clone()]);
+            let (distance, eij, eji) = (&distance[pairs.clone()], &eij[pairs.clone()], &eji[pairs]);
             let mut broken = 0usize;
             for m in 0..st.len() {
                 if st[m] != PairState::Bonded {
                     continue;
                 }
-                let q = p0 + m;
-                let (i, j) = (first[q] as usize, second[q] as usize);
+                let (i, j) = (first[m] as usize, second[m] as usize);
                 let limit = *strength;
                 if bound[i].max(bound[j]) <= limit {
                     continue;
                 }
-                let arm = arm_of(st[m], distance[q], eij[q], eji[q]);
-                let s = pair_tensor(arm / distance[q], &stress[i], &stress[j]);
+                let arm = arm_of(st[m], distance[m], eij[m], eji[m]);
+                let s = pair_tensor(arm / distance[m], &stress[i], &stress[j]);
                 if criterion.equivalent_stress(&s) > limit {
                     st[m] = PairState::Contact;
                     rc[m] = f64::INFINITY;
