@@ -339,13 +339,18 @@ fn kick_drift(a: &mut Automata, dt: f64, bc: &Prescribed) {
         .enumerate()
         .for_each(|(c, (x, v, th, w))| {
             let i0 = c * AUTOMATON_CHUNK;
+            // the read-only columns cut to the chunk, as long as the written ones: no bounds
+            // checks in the loop
+            let chunk = i0..i0 + x.len();
+            let (force, torque) = (&force[chunk.clone()], &torque[chunk.clone()]);
+            let group = &group[chunk];
+            let (v, th, w) = (&mut v[..x.len()], &mut th[..x.len()], &mut w[..x.len()]);
             for k in 0..x.len() {
-                let i = i0 + k;
                 let im = half / *mass;
                 let ij = half / *inertia;
-                let mut vi = add(v[k], scale(force[i], im));
-                bc.apply(group[i], &mut vi);
-                let wi = add(w[k], scale(torque[i], ij));
+                let mut vi = add(v[k], scale(force[k], im));
+                bc.apply(group[k], &mut vi);
+                let wi = add(w[k], scale(torque[k], ij));
                 v[k] = vi;
                 w[k] = wi;
                 x[k] = add(x[k], scale(vi, dt));
@@ -1174,13 +1179,24 @@ fn gather_kick(
         .enumerate()
         .for_each(|(c, (fo, to, sg, sm, mut smp, v, w, xr, part))| {
             let i0 = c * AUTOMATON_CHUNK;
+            // the chunks cut to one length: no bounds checks on them in the loop
+            let len = fo.len();
+            let (to, v, w, xr) = (&mut to[..len], &mut v[..len], &mut w[..len], &mut xr[..len]);
+            // most chunks hold no block head: they skip the per-automaton search
+            let heads_here = match from {
+                GatherFrom::Translated { blocks, .. } | GatherFrom::Sums(_, blocks) => blocks
+                    .iter()
+                    .any(|b| b.lo < b.head_end && b.lo < i0 + len && i0 < b.head_end),
+                GatherFrom::PairLists => false,
+            };
+            let in_a_head = |i: usize, blocks: &[Block]| heads_here && in_head(blocks, i);
             let mut kinetic = 0.0;
             let mut work = 0.0;
             let mut bad = u32::MAX;
-            for m in 0..fo.len() {
+            for m in 0..len {
                 let i = i0 + m;
                 let done = match from {
-                    GatherFrom::Translated { blocks, work } if !in_head(blocks, i) => {
+                    GatherFrom::Translated { blocks, work } if !in_a_head(i, blocks) => {
                         let mut done =
                             finish_rotation(i, &mut w[m], &mut xr[m], (fo[m], to[m], v[m]), &fin);
                         done.work = work[i];
@@ -1188,7 +1204,7 @@ fn gather_kick(
                     }
                     _ => {
                         let sums_i = match from {
-                            GatherFrom::Sums(sums, blocks) if !in_head(blocks, i) => sums[i],
+                            GatherFrom::Sums(sums, blocks) if !in_a_head(i, blocks) => sums[i],
                             _ => gather_sums(p, position, i),
                         };
                         let slot = AutomatonSlot {
