@@ -441,9 +441,13 @@ impl Predictor1<'_> {
             .enumerate()
             .for_each(|(c, (dsm, omega_sums))| {
                 let i0 = c * AUTOMATON_CHUNK;
-                for m in 0..dsm.len() {
+                let len = dsm.len();
+                let (omega_sums, volume) = (&omega_sums[..len], &a.volume[i0..i0 + len]);
+                // most chunks hold no block head: they skip the per-automaton search
+                let heads_here = holds_a_head(blocks, i0, i0 + len);
+                for m in 0..len {
                     let i = i0 + m;
-                    let (s, omega) = if summed && !in_head(blocks, i) {
+                    let (s, omega) = if summed && !(heads_here && in_head(blocks, i)) {
                         (dsm[m], omega_sums[m])
                     } else {
                         let (mut s, mut omega) = (0.0, 0.0);
@@ -458,7 +462,7 @@ impl Predictor1<'_> {
                         }
                         (s, omega)
                     };
-                    let w = radius / (3.0 * a.volume[i]);
+                    let w = radius / (3.0 * volume[m]);
                     dsm[m] = k.g_over_r * w * s / (1.0 - k.many_body * w * omega);
                 }
             });
@@ -485,9 +489,13 @@ impl Predictor1<'_> {
             .enumerate()
             .for_each(|(c, dsm)| {
                 let i0 = c * AUTOMATON_CHUNK;
-                for m in 0..dsm.len() {
+                let len = dsm.len();
+                let (volume, mean_stress) = (&a.volume[i0..i0 + len], &a.mean_stress[i0..i0 + len]);
+                // most chunks hold no block head: they skip the per-automaton search
+                let heads_here = holds_a_head(blocks, i0, i0 + len);
+                for m in 0..len {
                     let i = i0 + m;
-                    let s = if summed && !in_head(blocks, i) {
+                    let s = if summed && !(heads_here && in_head(blocks, i)) {
                         dsm[m]
                     } else {
                         let mut s = 0.0;
@@ -503,7 +511,7 @@ impl Predictor1<'_> {
                         }
                         s
                     };
-                    dsm[m] = s / (3.0 * a.volume[i]) - a.mean_stress[i];
+                    dsm[m] = s / (3.0 * volume[m]) - mean_stress[m];
                 }
             });
     }
@@ -1184,9 +1192,9 @@ fn gather_kick(
             let (to, v, w, xr) = (&mut to[..len], &mut v[..len], &mut w[..len], &mut xr[..len]);
             // most chunks hold no block head: they skip the per-automaton search
             let heads_here = match from {
-                GatherFrom::Translated { blocks, .. } | GatherFrom::Sums(_, blocks) => blocks
-                    .iter()
-                    .any(|b| b.lo < b.head_end && b.lo < i0 + len && i0 < b.head_end),
+                GatherFrom::Translated { blocks, .. } | GatherFrom::Sums(_, blocks) => {
+                    holds_a_head(blocks, i0, i0 + len)
+                }
                 GatherFrom::PairLists => false,
             };
             let in_a_head = |i: usize, blocks: &[Block]| heads_here && in_head(blocks, i);
@@ -1376,6 +1384,15 @@ fn finish_rotation(
         work: 0.0,
         probe,
     }
+}
+
+/// Whether any block head overlaps the automata `lo..hi` (when none does, [`in_head`] is false
+/// for all of them, and a pass over them can skip the search).
+#[inline(always)]
+fn holds_a_head(blocks: &[Block], lo: usize, hi: usize) -> bool {
+    blocks
+        .iter()
+        .any(|b| b.lo < b.head_end && b.lo < hi && lo < b.head_end)
 }
 
 /// Whether automaton `i` lies in the head of its block (its sums are gathered by stage G).
