@@ -427,8 +427,18 @@ pub fn write_report(out: &Path, md: &str) -> Result<()> {
     Ok(())
 }
 
-/// The loading diagram of a sweep run, (strain, stress in Pa), from `<out>/runs/<id>.csv`.
-pub fn read_diagram(out: &Path, id: &str) -> Result<Vec<(f64, f64)>> {
+/// One row of a sweep run's loading diagram (the columns a report reads).
+pub struct DiagramRow {
+    pub step: u64,
+    pub strain: f64,
+    pub stress_pa: f64,
+    pub broken_pairs: u64,
+}
+
+/// The rows of a sweep run's loading diagram, from `<out>/runs/<id>.csv` (mca's diagram.csv:
+/// step, time_s, strain, stress_pa, lateral_strain, kinetic_energy_j, elastic_energy_j,
+/// broken_pairs).
+pub fn read_diagram_rows(out: &Path, id: &str) -> Result<Vec<DiagramRow>> {
     let csv_path = out.join("runs").join(format!("{id}.csv"));
     let text = std::fs::read_to_string(&csv_path)
         .with_context(|| format!("reading {}", csv_path.display()))?;
@@ -436,11 +446,22 @@ pub fn read_diagram(out: &Path, id: &str) -> Result<Vec<(f64, f64)>> {
         .lines()
         .skip(1)
         .filter_map(|l| {
-            let mut f = l.split(',');
-            let strain: f64 = f.nth(2)?.parse().ok()?;
-            let stress: f64 = f.next()?.parse().ok()?;
-            Some((strain, stress))
+            let f: Vec<&str> = l.split(',').collect();
+            Some(DiagramRow {
+                step: f.first()?.parse().ok()?,
+                strain: f.get(2)?.parse().ok()?,
+                stress_pa: f.get(3)?.parse().ok()?,
+                broken_pairs: f.get(7)?.parse().ok()?,
+            })
         })
+        .collect())
+}
+
+/// The loading diagram of a sweep run, (strain, stress in Pa) ([`read_diagram_rows`]).
+pub fn read_diagram(out: &Path, id: &str) -> Result<Vec<(f64, f64)>> {
+    Ok(read_diagram_rows(out, id)?
+        .into_iter()
+        .map(|r| (r.strain, r.stress_pa))
         .collect())
 }
 

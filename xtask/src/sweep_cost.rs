@@ -34,7 +34,7 @@ use mca_cli::job::Job;
 use mca_cli::output::checkpoint;
 use mca_cli::sweep::{checkpoint_path, read_result, result_path};
 
-use crate::common::{self, Preset};
+use crate::common::{self, DiagramRow, Preset};
 
 /// One planned run and what is known of it.
 struct Planned {
@@ -315,43 +315,15 @@ pub fn run(
     Ok(md)
 }
 
-/// One row of a run's diagram: the step, the strain, the stress and the broken pairs.
-struct Row {
-    step: u64,
-    strain: f64,
-    stress: f64,
-    broken: u64,
-}
-
-fn read_rows(out: &Path, id: &str) -> Result<Vec<Row>> {
-    let csv_path = out.join("runs").join(format!("{id}.csv"));
-    let text = std::fs::read_to_string(&csv_path)
-        .with_context(|| format!("reading {}", csv_path.display()))?;
-    // step,time_s,strain,stress_pa,lateral_strain,kinetic_energy_j,elastic_energy_j,broken_pairs
-    Ok(text
-        .lines()
-        .skip(1)
-        .filter_map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            Some(Row {
-                step: f.first()?.parse().ok()?,
-                strain: f.get(2)?.parse().ok()?,
-                stress: f.get(3)?.parse().ok()?,
-                broken: f.get(7)?.parse().ok()?,
-            })
-        })
-        .collect())
-}
-
 /// Where the loading loop's stress-drop rule with `fraction` first stops on `rows` (the row's
 /// step), and the running peak there; None when it never stops on them.
-fn drop_stop(rows: &[Row], fraction: f64) -> Option<(u64, f64)> {
+fn drop_stop(rows: &[DiagramRow], fraction: f64) -> Option<(u64, f64)> {
     let (mut peak, mut peak_strain) = (0.0_f64, 0.0_f64);
     for r in rows {
-        if r.stress > peak {
-            (peak, peak_strain) = (r.stress, r.strain);
+        if r.stress_pa > peak {
+            (peak, peak_strain) = (r.stress_pa, r.strain);
         }
-        if r.broken > 0 && r.strain > peak_strain && r.stress < fraction * peak {
+        if r.broken_pairs > 0 && r.strain > peak_strain && r.stress_pa < fraction * peak {
             return Some((r.step, peak));
         }
     }
@@ -367,13 +339,19 @@ fn write_post_peak(md: &mut String, planned: &[Planned], out: &Path) -> Result<(
     let mut runs = Vec::new();
     for p in planned {
         if let RunState::Complete { wall_s, steps, .. } = p.state {
-            let Ok(rows) = read_rows(out, &p.id) else {
+            let Ok(rows) = common::read_diagram_rows(out, &p.id) else {
                 continue;
             };
-            if rows.is_empty() || steps == 0 {
+            // the run's peak: the highest row
+            let Some(peak) =
+                (0..rows.len()).max_by(|&a, &b| rows[a].stress_pa.total_cmp(&rows[b].stress_pa))
+            else {
+                continue;
+            };
+            if steps == 0 {
                 continue;
             }
-            runs.push((p, wall_s, steps, rows));
+            runs.push((p, wall_s, steps, rows, peak));
         }
     }
     if runs.is_empty() {
@@ -384,14 +362,10 @@ fn write_post_peak(md: &mut String, planned: &[Planned], out: &Path) -> Result<(
     // static solve comes before every step, so this leaves it out)
     let wall_after =
         |wall: f64, steps: u64, k: u64| wall * steps.saturating_sub(k) as f64 / steps as f64;
-    let mut post_wall = 0.0;
-    for (_, wall, steps, rows) in &runs {
-        let peak_step = rows
-            .iter()
-            .max_by(|a, b| a.stress.total_cmp(&b.stress))
-            .map_or(*steps, |r| r.step);
-        post_wall += wall_after(*wall, *steps, peak_step);
-    }
+    let post_wall: f64 = runs
+        .iter()
+        .map(|(_, wall, steps, rows, peak)| wall_after(*wall, *steps, rows[*peak].step))
+        .sum();
     let mut own: Vec<f64> = runs.iter().map(|r| r.0.stop_drop_fraction).collect();
     own.sort_by(f64::total_cmp);
     own.dedup();
@@ -417,18 +391,13 @@ fn write_post_peak(md: &mut String, planned: &[Planned], out: &Path) -> Result<(
     // the margin of those stops: the deepest fall below the running peak before the final one
     let deepest = runs
         .iter()
-        .filter_map(|(p, _, _, rows)| {
-            let k = rows
-                .iter()
-                .enumerate()
-                .max_by(|a, b| a.1.stress.total_cmp(&b.1.stress))?
-                .0;
+        .filter_map(|(p, _, _, rows, k)| {
             let mut peak = 0.0_f64;
             let mut low = f64::INFINITY;
-            for r in &rows[..k] {
-                peak = peak.max(r.stress);
-                if r.broken > 0 && peak > 0.0 {
-                    low = low.min(r.stress / peak);
+            for r in &rows[..*k] {
+                peak = peak.max(r.stress_pa);
+                if r.broken_pairs > 0 && peak > 0.0 {
+                    low = low.min(r.stress_pa / peak);
                 }
             }
             low.is_finite().then_some((low, p.id.as_str()))
@@ -436,11 +405,8 @@ fn write_post_peak(md: &mut String, planned: &[Planned], out: &Path) -> Result<(
         .min_by(|a, b| a.0.total_cmp(&b.0));
     for fraction in EARLIER_STOPS {
         let (mut saved, mut early) = (0.0, Vec::new());
-        for (p, wall, steps, rows) in &runs {
-            let final_peak = rows
-                .iter()
-                .map(|r| r.stress)
-                .fold(f64::NEG_INFINITY, f64::max);
+        for (p, wall, steps, rows, k) in &runs {
+            let final_peak = rows[*k].stress_pa;
             let own_stop = drop_stop(rows, p.stop_drop_fraction).map_or(*steps, |s| s.0);
             if let Some((step, peak)) = drop_stop(rows, fraction) {
                 if step < own_stop {
@@ -475,17 +441,18 @@ fn write_post_peak(md: &mut String, planned: &[Planned], out: &Path) -> Result<(
 
 #[cfg(test)]
 mod tests {
-    use super::{Row, drop_stop};
+    use super::drop_stop;
+    use crate::common::DiagramRow;
 
-    fn rows(points: &[(f64, f64, u64)]) -> Vec<Row> {
+    fn rows(points: &[(f64, f64, u64)]) -> Vec<DiagramRow> {
         points
             .iter()
             .enumerate()
-            .map(|(k, &(strain, stress, broken))| Row {
+            .map(|(k, &(strain, stress_pa, broken_pairs))| DiagramRow {
                 step: 10 * k as u64,
                 strain,
-                stress,
-                broken,
+                stress_pa,
+                broken_pairs,
             })
             .collect()
     }
