@@ -428,7 +428,7 @@ impl Predictor1<'_> {
             // Σ S_p Δr into the increments' buffer, Σ S_p (sample pairs) into the scratch
             self.add_pair_terms(
                 [&mut *mean_stress_increment, &mut *scratch],
-                &FirstPassTerms { p },
+                &FirstPassTerms,
             );
         }
         let (blocks, a, k, radius) = (self.blocks, self.a, self.k, self.radius);
@@ -500,7 +500,9 @@ impl Predictor1<'_> {
                     } else {
                         let mut s = 0.0;
                         for q in pairs_of(p, i) {
-                            if let Some((t_first, t_second)) = self.trial_terms(&all, q, q, pass_in)
+                            let sample = q < p.sample_pairs;
+                            if let Some((t_first, t_second)) =
+                                self.trial_terms(&all, q, sample, pass_in)
                             {
                                 s += if p.first[q] as usize == i {
                                     t_first
@@ -516,15 +518,16 @@ impl Predictor1<'_> {
             });
     }
 
-    /// The terms q S σ_trial of pair `q` (row `k` of `cols`) in the mean stresses of its
+    /// The terms q S σ_trial of the pair in row `k` of `cols` in the mean stresses of its
     /// `first` and its `second` (None for an open pair), σ_trial its stress with the increments
-    /// `pass_in`: both from one evaluation, so both automata see the same trial stress.
+    /// `pass_in` (of both automata for a `sample` pair, none for an appended contact): both from
+    /// one evaluation, so both automata see the same trial stress.
     #[inline(always)]
     fn trial_terms(
         &self,
         cols: &PairColumns,
         k: usize,
-        q: usize,
+        sample: bool,
         pass_in: &[f64],
     ) -> Option<(f64, f64)> {
         let state = cols.state[k];
@@ -532,7 +535,11 @@ impl Predictor1<'_> {
             return None;
         }
         let (fi, fj) = (cols.first[k] as usize, cols.second[k] as usize);
-        let (dsm_i, dsm_j) = many_body_increments(q, self.p.sample_pairs, pass_in, fi, fj);
+        let (dsm_i, dsm_j) = if sample {
+            (pass_in[fi], pass_in[fj])
+        } else {
+            (0.0, 0.0)
+        };
         let (de_ij, de_ji, dsig) =
             self.k
                 .normal
@@ -580,48 +587,54 @@ impl Predictor1<'_> {
         );
         let all = PairColumns::of(p, self.next_distance, 0, p.first.len());
         for q in p.sample_pairs..p.first.len() {
-            let Some((t_first, t_second)) = terms.terms(&all, q, q) else {
+            let Some((t_first, t_second)) = terms.terms(&all, q, false) else {
                 continue;
             };
             let (i, j) = (p.first[q] as usize, p.second[q] as usize);
             if !in_head(self.blocks, i) {
-                terms.add(&mut sums, i, q, t_first);
+                terms.add(sums.each_mut().map(|s| &mut s[i]), false, t_first);
             }
             if !in_head(self.blocks, j) {
-                terms.add(&mut sums, j, q, t_second);
+                terms.add(sums.each_mut().map(|s| &mut s[j]), false, t_second);
             }
         }
     }
 }
 
 /// The per-pair terms of one predictor pass and how they add to the `K` per-automaton sums.
+/// `sample` says whether the pair is one of the sample's (else the new-contact search appended
+/// it): every pair of a block is, so the blocks pass a constant.
 trait PairTerms<const K: usize>: Sync {
     type Term: Copy;
-    /// The terms of pair `q`, row `k` of `cols`, in the sums of its `first` and its `second`
+    /// The terms of the pair in row `k` of `cols` in the sums of its `first` and its `second`
     /// (None: no terms).
-    fn terms(&self, cols: &PairColumns, k: usize, q: usize) -> Option<(Self::Term, Self::Term)>;
-    /// Adds term `t` of pair `q` to the sums of automaton `m` (relative to the slices).
-    fn add(&self, sums: &mut [&mut [f64]; K], m: usize, q: usize, t: Self::Term);
+    fn terms(&self, cols: &PairColumns, k: usize, sample: bool)
+    -> Option<(Self::Term, Self::Term)>;
+    /// Adds term `t` of a pair to the `K` sums `sum` of one of its automata.
+    fn add(&self, sum: [&mut f64; K], sample: bool, t: Self::Term);
 }
 
 /// Pass 1: S_p Δr and S_p of each pair that interacts, into Σ S_p Δr and Σ S_p.
-struct FirstPassTerms<'a> {
-    p: &'a Pairs,
-}
+struct FirstPassTerms;
 
-impl PairTerms<2> for FirstPassTerms<'_> {
+impl PairTerms<2> for FirstPassTerms {
     type Term = (f64, f64);
     #[inline(always)]
-    fn terms(&self, cols: &PairColumns, k: usize, _q: usize) -> Option<((f64, f64), (f64, f64))> {
+    fn terms(
+        &self,
+        cols: &PairColumns,
+        k: usize,
+        _sample: bool,
+    ) -> Option<((f64, f64), (f64, f64))> {
         let t = cols.first_pass_term(k)?;
         Some((t, t))
     }
     #[inline(always)]
-    fn add(&self, [s, omega]: &mut [&mut [f64]; 2], m: usize, q: usize, (sdr, area): (f64, f64)) {
-        s[m] += sdr;
+    fn add(&self, [s, omega]: [&mut f64; 2], sample: bool, (sdr, area): (f64, f64)) {
+        *s += sdr;
         // a new contact has no many-body term: it adds no coupling
-        if q < self.p.sample_pairs {
-            omega[m] += area;
+        if sample {
+            *omega += area;
         }
     }
 }
@@ -635,40 +648,61 @@ struct TrialTerms<'a, 'p> {
 impl PairTerms<1> for TrialTerms<'_, '_> {
     type Term = f64;
     #[inline(always)]
-    fn terms(&self, cols: &PairColumns, k: usize, q: usize) -> Option<(f64, f64)> {
-        self.pred.trial_terms(cols, k, q, self.pass_in)
+    fn terms(&self, cols: &PairColumns, k: usize, sample: bool) -> Option<(f64, f64)> {
+        self.pred.trial_terms(cols, k, sample, self.pass_in)
     }
     #[inline(always)]
-    fn add(&self, [s]: &mut [&mut [f64]; 1], m: usize, _q: usize, t: f64) {
-        s[m] += t;
+    fn add(&self, [s]: [&mut f64; 1], _sample: bool, t: f64) {
+        *s += t;
     }
 }
 
 /// One block of [`Predictor1::add_pair_terms`]: zeroes the sums of the block's automata outside
-/// its head, then adds its pairs' terms to them in ascending pair order.
+/// its head, then adds its pairs' terms to them in ascending pair order. The pairs come in runs
+/// of one `first` (they are sorted by it), whose sums are kept in locals over the run: the
+/// same additions in the same order as adding each term to the array, without a pass's
+/// additions waiting on the store of the previous pair's (most pairs of a run add to their
+/// `first`). Its sums already hold the terms where it is `second`, whose pairs come earlier.
 #[inline(never)]
 fn add_block_terms<const K: usize, T: PairTerms<K>>(
     b: &Block,
-    mut s: [&mut [f64]; K],
+    s: [&mut [f64]; K],
     a_off: usize,
     cols: &PairColumns,
     terms: &T,
 ) {
-    let owned = b.head_end..b.hi;
+    // the sums of the automata the block owns, head_end..hi: automaton i is slot i − head_end,
+    // and one comparison of that slot with their count is both the ownership test and the
+    // bounds check
+    let owned = b.hi - b.head_end;
+    let mut s = s.map(|part| &mut part[b.head_end - a_off..b.hi - a_off]);
     for part in s.iter_mut() {
-        part[owned.start - a_off..owned.end - a_off].fill(0.0);
+        part.fill(0.0);
     }
-    for k in 0..cols.len() {
-        let q = b.pairs.0 + k;
-        let Some((t_first, t_second)) = terms.terms(cols, k, q) else {
-            continue;
-        };
-        let (i, j) = (cols.first[k] as usize, cols.second[k] as usize);
-        if owned.contains(&i) {
-            terms.add(&mut s, i - a_off, q, t_first);
+    let cols = &cols.rows();
+    let n = cols.len();
+    let mut k = 0;
+    while k < n {
+        let i = cols.first[k] as usize;
+        let slot_i = i.wrapping_sub(b.head_end);
+        let mut run = [0.0; K];
+        if slot_i < owned {
+            run = std::array::from_fn(|c| s[c][slot_i]);
         }
-        if owned.contains(&j) {
-            terms.add(&mut s, j - a_off, q, t_second);
+        while k < n && cols.first[k] as usize == i {
+            if let Some((t_first, t_second)) = terms.terms(cols, k, true) {
+                let slot_j = (cols.second[k] as usize).wrapping_sub(b.head_end);
+                if slot_j < owned {
+                    terms.add(s.each_mut().map(|part| &mut part[slot_j]), true, t_second);
+                }
+                terms.add(run.each_mut(), true, t_first);
+            }
+            k += 1;
+        }
+        if slot_i < owned {
+            for (part, sum) in s.iter_mut().zip(run) {
+                part[slot_i] = sum;
+            }
         }
     }
 }
@@ -712,6 +746,27 @@ impl<'a> PairColumns<'a> {
     #[inline(always)]
     fn len(&self) -> usize {
         self.first.len()
+    }
+
+    /// The same columns, each cut to [`len`](Self::len) where the caller's loop runs: a kernel
+    /// that takes the columns by reference reads their lengths from memory and cannot see that
+    /// they are equal, so it would check (and reload) the length of each column it reads.
+    #[inline(always)]
+    fn rows(&self) -> PairColumns<'a> {
+        let n = self.len();
+        PairColumns {
+            first: &self.first[..n],
+            second: &self.second[..n],
+            state: &self.state[..n],
+            distance: &self.distance[..n],
+            next_distance: &self.next_distance[..n],
+            contact_distance: &self.contact_distance[..n],
+            normal_stress: &self.normal_stress[..n],
+            strain_first: &self.strain_first[..n],
+            strain_second: &self.strain_second[..n],
+            area_index: &self.area_index[..n],
+            area_table: self.area_table,
+        }
     }
 
     /// S_p of row `k` (the palette's entry of its index byte).
