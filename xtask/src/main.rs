@@ -21,6 +21,7 @@ mod savings;
 mod slurm_check;
 mod solver_check;
 mod static_start_check;
+mod step_ab;
 mod strength_size;
 mod surface_study;
 mod sweep_cost;
@@ -160,6 +161,23 @@ enum Task {
         #[arg(long, default_value_t = 2)]
         repeats: usize,
     },
+    /// Two builds of `mca` timed against each other on the brick of `peer-bench`: on one thread
+    /// side by side (one core each, swapped every repetition), on two alternated; prints the
+    /// medians of the rate and of every stage, and the median per-repetition ratio.
+    StepAb {
+        /// The mca binary before the change (e.g. a copy of target/release/mca).
+        #[arg(long)]
+        baseline: std::path::PathBuf,
+        /// The mca binary after it.
+        #[arg(long, default_value = "target/release/mca")]
+        candidate: std::path::PathBuf,
+        /// Repetitions of each phase.
+        #[arg(long, default_value_t = 10)]
+        repeats: usize,
+        /// Steps of each run.
+        #[arg(long, default_value_t = 1000)]
+        steps: u64,
+    },
     /// The elastic start of fracture runs against the full explicit run from rest (and from
     /// rest with a longer ramp): strength, strain at peak, broken pairs at the peak, steps saved
     /// (writes docs/reports/static-start.md for the quick preset).
@@ -291,6 +309,12 @@ fn main() -> Result<()> {
             threads,
         ),
         Task::PeerBench { repeats } => peer_bench::run(repeats),
+        Task::StepAb {
+            baseline,
+            candidate,
+            repeats,
+            steps,
+        } => step_ab::run(baseline, candidate, repeats, steps),
         Task::Memory {
             bases,
             threads,
