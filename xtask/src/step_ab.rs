@@ -312,6 +312,30 @@ mod tests {
     }
 
     #[test]
+    fn a_pinned_run_goes_through_taskset_on_its_core() {
+        let bin = Path::new("/x/mca");
+        let out = Path::new("/tmp/o");
+        let args = |c: &Command| -> Vec<String> {
+            c.get_args()
+                .map(|a| a.to_string_lossy().into_owned())
+                .collect()
+        };
+        let pinned = command(bin, 1, 500, out, Some(1));
+        assert_eq!(pinned.get_program(), "taskset");
+        let a = args(&pinned);
+        assert_eq!(a[..3], ["-c", "1", "/x/mca"]);
+        assert!(a.windows(2).any(|w| w == ["--threads", "1"]), "{a:?}");
+        assert!(a.contains(&"loading.max_steps=500".to_string()), "{a:?}");
+        assert!(a.contains(&"output.row_every_steps=5".to_string()), "{a:?}");
+        let free = command(bin, 2, 50, out, None);
+        assert_eq!(free.get_program(), "/x/mca");
+        let a = args(&free);
+        assert!(a.windows(2).any(|w| w == ["--threads", "2"]), "{a:?}");
+        // fewer than 100 steps still write a row every step
+        assert!(a.contains(&"output.row_every_steps=1".to_string()), "{a:?}");
+    }
+
+    #[test]
     fn a_summary_without_explicit_steps_is_an_error() {
         let ok = parse_summary(
             r#"{"automaton_steps_per_s": 2.0e6, "stage_seconds": {"pairs": 5.5, "gather": 0.3}}"#,
