@@ -478,6 +478,19 @@ pub fn strain_to_half_peak(rows: &[(f64, f64)]) -> Option<f64> {
         .map(|r| r.0 - eps_peak)
 }
 
+/// The median of `values` (sorted in place; the mean of the middle two for an even count).
+/// The benchmark commands report medians: on a shared machine they are what a rerun
+/// reproduces, where means follow its slow moments.
+pub fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

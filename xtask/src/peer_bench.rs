@@ -93,7 +93,7 @@ fn median_stages(runs: &[BTreeMap<String, f64>]) -> BTreeMap<String, f64> {
         .into_iter()
         .map(|name| {
             let mut v: Vec<f64> = runs.iter().filter_map(|r| r.get(name).copied()).collect();
-            (name.clone(), median(&mut v))
+            (name.clone(), common::median(&mut v))
         })
         .collect()
 }
@@ -149,16 +149,6 @@ fn lammps(deck: &str, processes: usize, work: &Path) -> Result<f64> {
     }
 }
 
-fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        0.5 * (values[n / 2 - 1] + values[n / 2])
-    }
-}
-
 pub fn run(repeats: usize) -> Result<()> {
     if Command::new("lmp").arg("-h").output().is_err() {
         bail!(
@@ -199,7 +189,7 @@ pub fn run(repeats: usize) -> Result<()> {
             rates[k].push(r);
         }
     }
-    let m: Vec<f64> = rates.iter_mut().map(|r| median(r)).collect();
+    let m: Vec<f64> = rates.iter_mut().map(|r| common::median(r)).collect();
     let ratios = [
         (
             "mca 2 threads / LAMMPS bonds+granular 2 processes",

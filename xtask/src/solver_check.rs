@@ -41,16 +41,6 @@ const ELASTIC: &[&str] = &[
     "loading.max_strain=0.004",
 ];
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 pub fn run(out: &Path, repeats: usize, threads: usize) -> Result<()> {
     std::fs::create_dir_all(out)?;
     let root = common::workspace_root();
@@ -92,7 +82,10 @@ pub fn run(out: &Path, repeats: usize, threads: usize) -> Result<()> {
         let (Some(e), Some(s)) = (explicit, stat) else {
             anyhow::bail!("--repeats must be at least 1");
         };
-        let (te, ts) = (median(t_explicit), median(t_static));
+        let (te, ts) = (
+            common::median(&mut t_explicit),
+            common::median(&mut t_static),
+        );
         writeln!(
             md,
             "| {} | {} | {:.4} | {:.4} | {:+.2} | {:.4} | {:.4} | {te:.2} ({}) | {ts:.3} ({}) | {:.0}× |",

@@ -51,16 +51,6 @@ fn parse_summary(text: &str) -> Result<Timed> {
     })
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// One row of the comparison: the medians of the two builds and the median (and range) of the
 /// per-repetition ratio candidate / baseline. The ratio is taken repetition by repetition, so
 /// that the two runs of one repetition, which saw the same machine, are compared with each
@@ -75,14 +65,14 @@ struct Row {
 }
 
 fn compare(name: &str, pairs: &[(f64, f64)]) -> Row {
-    let ratios: Vec<f64> = pairs.iter().map(|(a, b)| b / a).collect();
+    let mut ratios: Vec<f64> = pairs.iter().map(|(a, b)| b / a).collect();
     let lo = ratios.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = ratios.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     Row {
         name: name.to_string(),
-        baseline: median(pairs.iter().map(|p| p.0).collect()),
-        candidate: median(pairs.iter().map(|p| p.1).collect()),
-        ratio: median(ratios),
+        baseline: common::median(&mut pairs.iter().map(|p| p.0).collect::<Vec<_>>()),
+        candidate: common::median(&mut pairs.iter().map(|p| p.1).collect::<Vec<_>>()),
+        ratio: common::median(&mut ratios),
         ratio_range: (lo, hi),
     }
 }
