@@ -26,23 +26,32 @@ const MCA_STEPS: u64 = 2000;
 /// Timed steps of each LAMMPS run.
 const LAMMPS_STEPS: u64 = 1000;
 /// The brick base in d (and, for LAMMPS, in µm with d = 1 µm).
-const BASE: u32 = 20;
+pub(crate) const BASE: u32 = 20;
+
+/// The scene of the brick (`step-ab` times builds on the same one).
+pub(crate) const SCENE: &str = "configs/solid-10um.toml";
+
+/// The settings that make [`SCENE`] the brick, `steps` steps long.
+pub(crate) fn brick_sets(steps: u64) -> [String; 3] {
+    [
+        format!("sample.base={BASE}"),
+        format!("sample.height={}", BASE * 3 / 2),
+        format!("loading.max_steps={steps}"),
+    ]
+}
 
 /// One mca run: automaton-steps per second and the seconds of each stage (`StageTimers`).
-struct McaRun {
-    rate: f64,
-    stage_seconds: BTreeMap<String, f64>,
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct McaRun {
+    pub rate: f64,
+    pub stage_seconds: BTreeMap<String, f64>,
 }
 
 fn mca_run(threads: usize) -> Result<McaRun> {
     let root = common::workspace_root();
-    let mut scene = Scene::load(Some(&root.join("configs/solid-10um.toml")))?;
-    scene.apply_sets(&[
-        format!("sample.base={BASE}"),
-        format!("sample.height={}", BASE * 3 / 2),
-        format!("loading.max_steps={MCA_STEPS}"),
-        format!("engine.threads={threads}"),
-    ])?;
+    let mut scene = Scene::load(Some(&root.join(SCENE)))?;
+    let [base, height, steps] = brick_sets(MCA_STEPS);
+    scene.apply_sets(&[base, height, steps, format!("engine.threads={threads}")])?;
     let summary = Job::prepare(scene)?.run(&mut mca_core::NoObserver)?;
     let explicit = summary
         .explicit

@@ -9,26 +9,18 @@
 //! repetition). The stage seconds are the runs' own timers (`stage_seconds` of `mca run
 //! --json`), so the table says which stage a change moved.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
 use anyhow::{Context, Result, bail};
 
 use crate::common;
+use crate::peer_bench::{BASE, McaRun, SCENE, brick_sets};
 
-/// The brick base in d (the brick of `peer-bench`).
-const BASE: u32 = 20;
-
-/// One run of a build: automaton-steps per second and the seconds of each stage.
-#[derive(Debug, Clone, PartialEq)]
-struct Timed {
-    rate: f64,
-    stage_seconds: BTreeMap<String, f64>,
-}
-
-/// Reads a run's rate and stage seconds from the `--json` summary `mca run` prints.
-fn parse_summary(text: &str) -> Result<Timed> {
+/// Reads a run's rate and stage seconds from the `--json` summary `mca run` prints. Only these
+/// two fields, not the whole `RunSummary`: the baseline is an older build, whose summary may
+/// lack fields the current type requires.
+fn parse_summary(text: &str) -> Result<McaRun> {
     let v: serde_json::Value =
         serde_json::from_str(text).context("the run's --json output is not JSON")?;
     let rate = v["automaton_steps_per_s"]
@@ -45,7 +37,7 @@ fn parse_summary(text: &str) -> Result<Timed> {
                 .with_context(|| format!("stage_seconds.{k} is not a number"))
         })
         .collect::<Result<_>>()?;
-    Ok(Timed {
+    Ok(McaRun {
         rate,
         stage_seconds,
     })
@@ -79,7 +71,7 @@ fn compare(name: &str, pairs: &[(f64, f64)]) -> Row {
 
 /// The rows of one phase: the rate (automaton-steps per second, in millions), then every
 /// stage both builds timed, in name order.
-fn rows(runs: &[(Timed, Timed)]) -> Vec<Row> {
+fn rows(runs: &[(McaRun, McaRun)]) -> Vec<Row> {
     let rate: Vec<(f64, f64)> = runs.iter().map(|(a, b)| (a.rate, b.rate)).collect();
     let mut out = vec![compare("rate (M automaton-steps/s)", &rate)];
     out[0].baseline /= 1e6;
@@ -122,11 +114,11 @@ fn command(bin: &Path, threads: usize, steps: u64, out: &Path, core: Option<usiz
         }
         None => Command::new(bin),
     };
-    c.arg("run")
-        .arg(root.join("configs/solid-10um.toml"))
-        .args(["--set", &format!("sample.base={BASE}")])
-        .args(["--set", &format!("sample.height={}", BASE * 3 / 2)])
-        .args(["--set", &format!("loading.max_steps={steps}")])
+    c.arg("run").arg(root.join(SCENE));
+    for set in brick_sets(steps) {
+        c.args(["--set", &set]);
+    }
+    c
         // about 100 diagram rows whatever the steps, so that the summary's modulus fit has the
         // rows it needs on short runs too (a failed fit fails the run)
         .args([
@@ -140,7 +132,7 @@ fn command(bin: &Path, threads: usize, steps: u64, out: &Path, core: Option<usiz
     c
 }
 
-fn finish(child: Child, bin: &Path) -> Result<Timed> {
+fn finish(child: Child, bin: &Path) -> Result<McaRun> {
     let out = child
         .wait_with_output()
         .with_context(|| format!("waiting for {}", bin.display()))?;
@@ -254,7 +246,7 @@ pub fn run(baseline: PathBuf, candidate: PathBuf, repeats: usize, steps: u64) ->
     }
     println!(
         "`cargo xtask step-ab --baseline {} --candidate {} --repeats {repeats} --steps {steps}` \
-         ({}): the base-{BASE} brick of configs/solid-10um.toml.\n",
+         ({}): the base-{BASE} brick of {SCENE}.\n",
         baseline.display(),
         candidate.display(),
         common::provenance()
@@ -272,9 +264,10 @@ pub fn run(baseline: PathBuf, candidate: PathBuf, repeats: usize, steps: u64) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::collections::BTreeMap;
 
-    fn timed(rate: f64, pairs: f64) -> Timed {
-        Timed {
+    fn timed(rate: f64, pairs: f64) -> McaRun {
+        McaRun {
             rate,
             stage_seconds: BTreeMap::from([("pairs".to_string(), pairs)]),
         }

@@ -535,11 +535,7 @@ impl Predictor1<'_> {
             return None;
         }
         let (fi, fj) = (cols.first[k] as usize, cols.second[k] as usize);
-        let (dsm_i, dsm_j) = if sample {
-            (pass_in[fi], pass_in[fj])
-        } else {
-            (0.0, 0.0)
-        };
+        let (dsm_i, dsm_j) = many_body_increments(sample, pass_in, fi, fj);
         let (de_ij, de_ji, dsig) =
             self.k
                 .normal
@@ -1097,7 +1093,7 @@ fn update_pair(
     // Δr from r^n and the gap before this stage changes them
     let dr = increment_of(state, *rr, r, *rc);
     // normal law (spec step 5); a new contact has no many-body term
-    let (dsm_i, dsm_j) = many_body_increments(q, a.sample_pairs, dsm, i, j);
+    let (dsm_i, dsm_j) = many_body_increments(q < a.sample_pairs, dsm, i, j);
     let (de_ij, de_ji, dsig) = k.normal.increment(dr, dsm_i, dsm_j);
     let s = *sig + dsig;
     let (e_ij, e_ji) = (*eij + de_ij, *eji + de_ji);
@@ -1750,21 +1746,12 @@ fn fracture<C: FractureCriterion>(
         .sum()
 }
 
-/// The mean-stress increments the normal law of pair `q` sees: its automata's, or none for a
-/// pair added by the new-contact search (a contact spring without the many-body term).
+/// The mean-stress increments the normal law of a pair of automata `i` → `j` sees: theirs for
+/// a `sample` pair, none for a pair added by the new-contact search (a contact spring without
+/// the many-body term).
 #[inline(always)]
-fn many_body_increments(
-    q: usize,
-    sample_pairs: usize,
-    dsm: &[f64],
-    i: usize,
-    j: usize,
-) -> (f64, f64) {
-    if q < sample_pairs {
-        (dsm[i], dsm[j])
-    } else {
-        (0.0, 0.0)
-    }
+fn many_body_increments(sample: bool, dsm: &[f64], i: usize, j: usize) -> (f64, f64) {
+    if sample { (dsm[i], dsm[j]) } else { (0.0, 0.0) }
 }
 
 /// The force S_p (σ_p n + τ_p) of a pair with area `sa`, stresses `sig` and `tau` and direction
